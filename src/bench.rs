@@ -30,6 +30,11 @@ pub enum Command {
 /// Prints nanoseconds per call (`compiled_rhs_ns`, `generic_rhs_ns`, `compiled_jacobian_ns`,
 /// `generic_jacobian_ns`; the generic Jacobian is by dual numbers, one column per pass) and
 /// their ratios. States are spread over the spherical centre, the cone and the lip.
+///
+/// Also `bowl_kernel_floor_ns`: the time of only the bowl gradients every exact rhs must
+/// evaluate (k(ρ) = η'(r)/r at the 2n ball–bowl contacts, each a square root and a
+/// division, plus one `sin_cos` of θ), on the same states; `generic_rhs_ns` over it bounds
+/// the speed-up any implementation of the same physics can reach.
 #[derive(clap::Args, Debug)]
 pub struct RhsArgs {
     #[command(flatten)]
@@ -91,10 +96,42 @@ impl ModelVisitor for Timer<'_> {
     }
 }
 
+/// ns per state of the bowl-gradient evaluations alone (see [`RhsArgs`]).
+fn kernel_floor(geom: &ris_core::Geometry, states: &[Vec<f64>], seconds: f64) -> f64 {
+    let kern = geom.bowl.kernel();
+    // θ, then |r_i|² and |q_i|² for every bearing, computed outside the timed loop
+    let inputs: Vec<Vec<f64>> = states
+        .iter()
+        .map(|x| {
+            let (s, c) = x[2].sin_cos();
+            let mut v = vec![x[2]];
+            for (i, xi) in geom.xi.iter().enumerate() {
+                let r = [x[6 + 2 * i], x[7 + 2 * i]];
+                let q = [
+                    x[0] + c * xi[0] - s * xi[1] - xi[0] - r[0],
+                    x[1] + s * xi[0] + c * xi[1] - xi[1] - r[1],
+                ];
+                v.push(r[0] * r[0] + r[1] * r[1]);
+                v.push(q[0] * q[0] + q[1] * q[1]);
+            }
+            v
+        })
+        .collect();
+    time_per_call(&inputs, seconds, |v| {
+        let (s, c) = v[0].sin_cos();
+        let mut acc = s + c;
+        for rho in &v[1..] {
+            acc += kern.k(*rho);
+        }
+        black_box(acc);
+    })
+}
+
 fn rhs(a: RhsArgs) -> Result<()> {
     let sys = a.system.build()?;
     let geom = ris_core::Geometry::new(&sys)?;
     let states = representative_states(&geom, 96, 1);
+    let floor = kernel_floor(&geom, &states, a.seconds);
     let timer = || Timer {
         states: &states,
         seconds: a.seconds,
@@ -117,6 +154,8 @@ fn rhs(a: RhsArgs) -> Result<()> {
         "jacobian_speedup": c_jac.map(|c| g_jac / c),
         "compiled_jacobian_in_rhs_calls": c_jac.zip(c_rhs).map(|(j, r)| j / r),
         "generic_jacobian": "dual numbers, one column per pass",
+        "bowl_kernel_floor_ns": floor,
+        "rhs_speedup_bound": g_rhs / floor,
         "states": states.len(),
     });
     println!("{out}");

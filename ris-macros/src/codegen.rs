@@ -486,11 +486,13 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             })
             .collect();
         let (r0, r1, r2) = (&rows[0], &rows[1], &rows[2]);
+        // column-major offsets, constant at compile time: no bounds checks
+        let (i3, i4, i5) = (3 + j * ns, 4 + j * ns, 5 + j * ns);
         jac_cols.push(quote! {
             let col = lu.solve([#r0, #r1, #r2]);
-            jac[(3, #j)] = col[0];
-            jac[(4, #j)] = col[1];
-            jac[(5, #j)] = col[2];
+            js[#i3] = col[0];
+            js[#i4] = col[1];
+            js[#i5] = col[2];
         });
         for r in 3..6 {
             sparsity.push((r as u16, j as u16));
@@ -502,7 +504,8 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             if !g.is_zero(row[j]) {
                 let e = v(row[j]);
                 let r = 6 + k;
-                rate_jac.push(quote!(jac[(#r, #j)] = #e;));
+                let at = r + j * ns;
+                rate_jac.push(quote!(js[#at] = #e;));
                 sparsity.push((r as u16, j as u16));
             }
         }
@@ -544,11 +547,12 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             })
             .collect();
         let (r0, r1, r2) = (&rows[0], &rows[1], &rows[2]);
+        let (i3, i4, i5) = (3 + k * ns, 4 + k * ns, 5 + k * ns);
         pj_cols.push(quote! {
             let col = lu.solve([#r0, #r1, #r2]);
-            out[(3, #k)] = col[0];
-            out[(4, #k)] = col[1];
-            out[(5, #k)] = col[2];
+            os[#i3] = col[0];
+            os[#i4] = col[1];
+            os[#i5] = col[2];
         });
     }
     let mut pj_names: Vec<String> = ["radius", "slope", "lip_radius", "lip_stiffness"]
@@ -704,10 +708,11 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 #jac_work
                 #(#jac_lets)*
                 #jac_solve
-                jac.fill(0.0);
-                jac[(0, 3)] = 1.0;
-                jac[(1, 4)] = 1.0;
-                jac[(2, 5)] = 1.0;
+                let js: &mut [f64; #ns * #ns] = jac.as_mut_slice().try_into().expect("n × n");
+                js.fill(0.0);
+                js[3 * #ns] = 1.0;
+                js[1 + 4 * #ns] = 1.0;
+                js[2 + 5 * #ns] = 1.0;
                 #(#jac_cols)*
                 #(#rate_jac)*
             }
@@ -720,7 +725,8 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 #pj_work
                 #(#pj_lets)*
                 #pj_solve
-                out.fill(0.0);
+                let os: &mut [f64; #ns * #npj] = out.as_mut_slice().try_into().expect("n × p");
+                os.fill(0.0);
                 #(#pj_cols)*
             }
 
