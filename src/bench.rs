@@ -42,6 +42,9 @@ pub struct RhsArgs {
     /// Seconds to spend timing each of the four quantities.
     #[arg(long, value_name = "SEC", default_value_t = 0.5)]
     seconds: f64,
+    /// Number of distinct states cycled through (more states, more cache traffic).
+    #[arg(long, value_name = "K", default_value_t = 96, value_parser = clap::value_parser!(u32).range(1..))]
+    states: u32,
 }
 
 pub fn run(c: Command) -> Result<()> {
@@ -130,7 +133,7 @@ fn kernel_floor(geom: &ris_core::Geometry, states: &[Vec<f64>], seconds: f64) ->
 fn rhs(a: RhsArgs) -> Result<()> {
     let sys = a.system.build()?;
     let geom = ris_core::Geometry::new(&sys)?;
-    let states = representative_states(&geom, 96, 1);
+    let states = representative_states(&geom, a.states as usize, 1);
     let floor = kernel_floor(&geom, &states, a.seconds);
     let timer = || Timer {
         states: &states,
