@@ -13,16 +13,16 @@ pub struct BaseSystemArgs {
     #[arg(long, value_name = "F.toml")]
     pub system: Option<PathBuf>,
     /// Cone slope s of the bowls (default 0.095).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub slope: Option<f64>,
     /// Lip slope s_o of the linear lip (default 100).
-    #[arg(long, value_name = "V")]
+    #[arg(long, value_name = "V", allow_negative_numbers = true)]
     pub so: Option<f64>,
     /// Lip model beyond r_o: linear (the paper's) or hertz.
     #[arg(long, value_name = "KIND", value_parser = ["linear", "hertz"])]
     pub lip: Option<String>,
     /// Factor on the damping coefficients (default 1; 0 removes damping).
-    #[arg(long, value_name = "X")]
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub damping_scale: Option<f64>,
 }
 
@@ -98,18 +98,22 @@ pub fn parse_vector(text: &str, what: &str) -> Result<Vec<f64>> {
     Ok(v)
 }
 
-/// Parses "AX,AY".
+/// Parses two comma-separated finite numbers ("AX,AY", "LO,HI").
 pub fn parse_pair(text: &str) -> std::result::Result<[f64; 2], String> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     match parts[..] {
         [a, b] => {
             let p = |s: &str| {
                 s.parse::<f64>()
-                    .map_err(|_| format!("'{s}' is not a number"))
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| format!("'{s}' is not a finite number"))
             };
             Ok([p(a)?, p(b)?])
         }
-        _ => Err(format!("expected two numbers 'AX,AY', got '{text}'")),
+        _ => Err(format!(
+            "expected two comma-separated numbers, got '{text}'"
+        )),
     }
 }
 
@@ -117,9 +121,13 @@ pub fn parse_pair(text: &str) -> std::result::Result<[f64; 2], String> {
 pub fn parse_list(text: &str) -> std::result::Result<Vec<f64>, String> {
     text.split(',')
         .map(|p| {
-            p.trim().parse::<f64>().map_err(|_| {
-                format!("'{p}' is not a number (expected a comma list like 0,0.12,0.24)")
-            })
+            p.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    format!("'{p}' is not a finite number (expected a comma list like 0,0.12,0.24)")
+                })
         })
         .collect()
 }
@@ -151,7 +159,16 @@ pub fn parse_scales(text: &str) -> std::result::Result<Vec<f64>, String> {
                     "range '{text}' needs start <= stop and a positive step"
                 ));
             }
-            let n = ((stop - start) / step + 1e-9).floor() as usize;
+            if !(start.is_finite() && stop.is_finite()) {
+                return Err(format!("range '{text}' needs finite ends"));
+            }
+            let count = ((stop - start) / step + 1e-9).floor();
+            if count >= 1e6 {
+                return Err(format!(
+                    "range '{text}' has {count:.0} scales; at most a million are allowed"
+                ));
+            }
+            let n = count as usize;
             // values rounded to the step's decimals so that 0.05·k prints as 0.35, not 0.35000000000000003
             let digits = (-(step.log10().floor())).max(0.0) as i32 + 3;
             let r = 10f64.powi(digits);

@@ -40,7 +40,12 @@ pub struct RhsArgs {
     #[command(flatten)]
     system: SystemArgs,
     /// Seconds to spend timing each of the four quantities.
-    #[arg(long, value_name = "SEC", default_value_t = 0.5)]
+    #[arg(
+        long,
+        value_name = "SEC",
+        default_value_t = 0.5,
+        allow_negative_numbers = true
+    )]
     seconds: f64,
     /// Number of distinct states cycled through (more states, more cache traffic).
     #[arg(long, value_name = "K", default_value_t = 96, value_parser = clap::value_parser!(u32).range(1..))]
@@ -161,6 +166,6 @@ fn rhs(a: RhsArgs) -> Result<()> {
         "rhs_speedup_bound": g_rhs / floor,
         "states": states.len(),
     });
-    println!("{out}");
+    out!("{out}");
     Ok(())
 }

@@ -26,7 +26,7 @@ pub struct Args {
     #[arg(long, value_name = "LIST", default_value = "slope,damping_scale")]
     fit: String,
     /// Relative tolerance of the simulations.
-    #[arg(long, default_value_t = 1e-8)]
+    #[arg(long, default_value_t = 1e-8, allow_negative_numbers = true)]
     rtol: f64,
     /// Timed repetitions of each fit (the best is reported).
     #[arg(long, default_value_t = 3)]
@@ -88,7 +88,7 @@ pub fn run(a: Args) -> Result<()> {
                 let r = match fit(problems, &params, &settings) {
                     Ok(r) => r,
                     Err(e) => {
-                        println!("{}", json!({"case": name, "skipped": e.to_string()}));
+                        out!("{}", json!({"case": name, "skipped": e.to_string()}));
                         continue 'case;
                     }
                 };
@@ -111,10 +111,10 @@ pub fn run(a: Args) -> Result<()> {
             "fd_over_sensitivity_wall": wf / ws,
             "fd_over_sensitivity_evaluations": f.evaluations as f64 / s.evaluations as f64,
         });
-        println!("{line}");
+        out!("{line}");
         summary.push(json!({"case": name, "fd_over_sensitivity_wall": wf / ws}));
     }
-    println!(
+    out!(
         "{}",
         json!({"summary": summary, "repeats": a.repeats, "rtol": a.rtol, "fit": a.fit})
     );

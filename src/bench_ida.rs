@@ -21,10 +21,10 @@ use std::time::Instant;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Relative tolerance of the study.
-    #[arg(long, default_value_t = 1e-6)]
+    #[arg(long, default_value_t = 1e-6, allow_negative_numbers = true)]
     rtol: f64,
     /// Relative tolerance of the reference runs for the accuracy check.
-    #[arg(long, default_value_t = 1e-10)]
+    #[arg(long, default_value_t = 1e-10, allow_negative_numbers = true)]
     reference_rtol: f64,
     /// Integration method.
     #[arg(long, default_value = "dopri5")]
@@ -262,6 +262,6 @@ pub fn run(a: Args) -> Result<()> {
         }
         out["cost_vs_record_length_n2"] = json!(lengths);
     }
-    println!("{out}");
+    out!("{out}");
     Ok(())
 }

@@ -28,7 +28,7 @@ pub struct Args {
     #[arg(long, value_name = "DIR", default_value = "bench-solvers")]
     out: PathBuf,
     /// Seconds of the record to integrate.
-    #[arg(long, default_value_t = 8.0)]
+    #[arg(long, default_value_t = 8.0, allow_negative_numbers = true)]
     duration: f64,
 }
 
@@ -337,7 +337,7 @@ pub fn run(a: Args) -> Result<()> {
     let auto_median = auto_ratios.get(auto_ratios.len() / 2).copied();
     let auto_share =
         auto_ratios.iter().filter(|r| **r <= 1.25).count() as f64 / auto_ratios.len().max(1) as f64;
-    println!(
+    out!(
         "{}",
         json!({
             "out": a.out.display().to_string(),

@@ -51,10 +51,10 @@ pub struct Args {
     #[arg(long, default_value_t = 40)]
     max_iterations: usize,
     /// Relative tolerance of the simulations.
-    #[arg(long, default_value_t = 1e-8)]
+    #[arg(long, default_value_t = 1e-8, allow_negative_numbers = true)]
     rtol: f64,
     /// Smoothing cutoff (Hz) for a displacement input ugx, ugy before it is differentiated.
-    #[arg(long, value_name = "HZ", default_value_t = ris_calibrate::record::DEFAULT_INPUT_CUTOFF_HZ)]
+    #[arg(long, value_name = "HZ", default_value_t = ris_calibrate::record::DEFAULT_INPUT_CUTOFF_HZ, allow_negative_numbers = true)]
     input_cutoff: f64,
     /// Draw measured against fitted histories for every channel (SVG).
     #[arg(long, value_name = "FIG.svg")]
@@ -83,13 +83,27 @@ pub fn run(a: Args) -> Result<()> {
             let (x, y) = w
                 .split_once(':')
                 .with_context(|| format!("--window: expected T0:T1, got '{w}'"))?;
-            Some((x.trim().parse::<f64>()?, y.trim().parse::<f64>()?))
+            let (t0, t1) = (x.trim().parse::<f64>()?, y.trim().parse::<f64>()?);
+            if !(t0 < t1) {
+                anyhow::bail!("--window {w}: T0 must be below T1");
+            }
+            Some((t0, t1))
         }
         None => None,
     };
     let mut problems = Vec::new();
     for path in &a.records {
         let rec = FreeResponseRecord::from_file_with_cutoff(path, a.input_cutoff)?;
+        for w in &rec.input.warnings {
+            eprintln!("warning: {w}");
+        }
+        if rec.cabinets.is_none() && a.cabinets.is_none() && a.system.system.is_none() {
+            eprintln!(
+                "warning: {}: no '# cabinets = N' line and no --cabinets or --system; assuming N = {}",
+                path.display(),
+                base.cabinets
+            );
+        }
         let mut sys = base.clone();
         sys.cabinets = rec.cabinets.or(a.cabinets).unwrap_or(sys.cabinets);
         sys.ey_m = rec.ey_m.or(a.ey).unwrap_or(sys.ey_m);
@@ -147,12 +161,18 @@ pub fn run(a: Args) -> Result<()> {
             .map(|p| p.display().to_string())
             .collect::<Vec<_>>()
     );
+    out["systems"] = json!(
+        problems
+            .iter()
+            .map(|p| json!({"cabinets": p.system.cabinets, "ex_m": p.system.ex_m, "ey_m": p.system.ey_m}))
+            .collect::<Vec<_>>()
+    );
     out["input"] = json!(
         problems
             .iter()
             .map(|p| p.record.input_source.clone())
             .collect::<Vec<_>>()
     );
-    println!("{out}");
+    out!("{out}");
     Ok(())
 }

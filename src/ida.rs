@@ -77,10 +77,20 @@ struct RunArgs {
     #[arg(long, default_value = "dopri5")]
     method: Method,
     /// Relative tolerance.
-    #[arg(long, value_name = "R", default_value_t = 1e-6)]
+    #[arg(
+        long,
+        value_name = "R",
+        default_value_t = 1e-6,
+        allow_negative_numbers = true
+    )]
     rtol: f64,
     /// Absolute tolerance.
-    #[arg(long, value_name = "A", default_value_t = 1e-9)]
+    #[arg(
+        long,
+        value_name = "A",
+        default_value_t = 1e-9,
+        allow_negative_numbers = true
+    )]
     atol: f64,
     /// Locate the bowl's kinks: on or off.
     #[arg(long, value_name = "on|off", default_value = "on", value_parser = ["on", "off"])]
@@ -173,8 +183,11 @@ fn study(a: RunArgs) -> Result<()> {
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let spec_path = out.join("study.json");
     if spec_path.exists() {
-        let old: StudySpec = serde_json::from_str(&std::fs::read_to_string(&spec_path)?)
-            .with_context(|| format!("{} is not a ris study file", spec_path.display()))?;
+        let old: StudySpec = serde_json::from_str(
+            &std::fs::read_to_string(&spec_path)
+                .with_context(|| format!("cannot read {}", spec_path.display()))?,
+        )
+        .with_context(|| format!("{} is not a ris study file", spec_path.display()))?;
         if old != spec {
             bail!(
                 "{} holds a different study (grid, records or options differ); use another --out",
@@ -254,7 +267,7 @@ fn study(a: RunArgs) -> Result<()> {
     drop(file);
     let (results, _) = store::read(&out.join("results.csv"))?;
     let (n_lim, n_sum) = write_outputs(&out, &results, !a.no_plots)?;
-    println!(
+    out!(
         "{}",
         json!({
             "out": out.display().to_string(),
@@ -299,10 +312,12 @@ fn merge(m: MergeArgs) -> Result<()> {
     let mut specs: Vec<StudySpec> = Vec::new();
     let mut sets = Vec::new();
     for d in &m.dirs {
+        let path = d.join("study.json");
         let spec: StudySpec = serde_json::from_str(
-            &std::fs::read_to_string(d.join("study.json"))
+            &std::fs::read_to_string(&path)
                 .with_context(|| format!("{} has no study.json", d.display()))?,
-        )?;
+        )
+        .with_context(|| format!("{} is not a ris study file", path.display()))?;
         specs.push(spec);
         sets.push(store::read(&d.join("results.csv"))?.0);
     }
@@ -369,7 +384,7 @@ fn merge(m: MergeArgs) -> Result<()> {
     }
     write_atomic(&m.out.join("results.csv"), &text)?;
     let (n_lim, n_sum) = write_outputs(&m.out, &merged, true)?;
-    println!(
+    out!(
         "{}",
         json!({"out": m.out.display().to_string(), "shards": m.dirs.len(), "points": merged.len(), "performance_rows": n_lim, "summary_rows": n_sum})
     );

@@ -2,6 +2,14 @@
 //!
 //! Subcommands parse arguments and print results; the physics lives in `ris-core`.
 
+/// `println!` that returns a closed stdout (`ris ... | head`) as an error instead of
+/// panicking; `main` then exits quietly.
+macro_rules! out {
+    ($($t:tt)*) => {
+        $crate::output::print_line(format_args!($($t)*))?
+    };
+}
+
 mod args;
 mod bench;
 mod bench_calibrate;
@@ -64,7 +72,21 @@ fn main() {
         Command::Calibrate(a) => calibrate::run(a),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        if output::is_closed_stdout(&e) {
+            return;
+        }
+        // the chain, outermost first, without repeating a cause its context already quotes
+        let mut msg = String::new();
+        for cause in e.chain() {
+            let c = cause.to_string();
+            if !msg.ends_with(&c) {
+                if !msg.is_empty() {
+                    msg.push_str(": ");
+                }
+                msg.push_str(&c);
+            }
+        }
+        eprintln!("error: {msg}");
         std::process::exit(1);
     }
 }

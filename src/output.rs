@@ -2,8 +2,24 @@
 
 use anyhow::{Context, Result};
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+
+/// Writes one line to stdout (see the `out!` macro).
+pub fn print_line(args: std::fmt::Arguments<'_>) -> Result<()> {
+    let mut o = std::io::stdout().lock();
+    writeln!(o, "{args}")?;
+    o.flush()?;
+    Ok(())
+}
+
+/// Whether an error is stdout closed by the reader (a pipe to `head`, say).
+pub fn is_closed_stdout(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
 
 /// A file being written under a temporary name beside its final path.
 pub struct AtomicFile {

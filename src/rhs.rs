@@ -62,6 +62,6 @@ pub fn run(a: Args) -> Result<()> {
     let sys = a.system.build()?;
     let x = parse_vector(&a.state, "--state")?;
     let out = with_model(&sys, a.model.unwrap_or_default(), Eval { x: &x, a: &a })??;
-    println!("{out}");
+    out!("{out}");
     Ok(())
 }

@@ -2,7 +2,7 @@
 
 use crate::args::{SystemArgs, parse_vector};
 use crate::output::AtomicFile;
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use ris_core::integrate::{NoObserver, Tolerances};
 use ris_core::model::{ModelChoice, ModelVisitor, with_model};
 use ris_core::record::{Excitation, Record, Signal, TablePulse};
@@ -41,10 +41,15 @@ pub struct Args {
     )]
     angle: f64,
     /// Ground-motion scaling: the factor on the record's accelerations.
-    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
     scale: f64,
     /// End time in seconds (default: the record's length; 20 s for the free response).
-    #[arg(long, value_name = "SEC")]
+    #[arg(long, value_name = "SEC", allow_negative_numbers = true)]
     duration: Option<f64>,
     /// Integration method: dopri5 (explicit), radau5 (implicit Radau IIA), rodas (Rosenbrock Rodas4), or auto (switches by stiffness).
     #[arg(long, default_value = "dopri5")]
@@ -53,10 +58,20 @@ pub struct Args {
     #[arg(long, value_name = "on|off", default_value = "on", value_parser = ["on", "off"])]
     kinks: String,
     /// Relative tolerance.
-    #[arg(long, value_name = "R", default_value_t = 1e-6)]
+    #[arg(
+        long,
+        value_name = "R",
+        default_value_t = 1e-6,
+        allow_negative_numbers = true
+    )]
     rtol: f64,
     /// Absolute tolerance (state units: m, rad, m/s, rad/s).
-    #[arg(long, value_name = "A", default_value_t = 1e-9)]
+    #[arg(
+        long,
+        value_name = "A",
+        default_value_t = 1e-9,
+        allow_negative_numbers = true
+    )]
     atol: f64,
     /// How peak accelerations are sampled: dense (from the interpolant's derivative; cheap) or model (the rhs at each sample).
     #[arg(long, default_value = "dense")]
@@ -65,13 +80,23 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 10_000_000)]
     max_steps: usize,
     /// Largest spacing, in seconds, of the dense-output samples the peaks are taken over.
-    #[arg(long, value_name = "SEC", default_value_t = 1e-3)]
+    #[arg(
+        long,
+        value_name = "SEC",
+        default_value_t = 1e-3,
+        allow_negative_numbers = true
+    )]
     peak_dt: f64,
     /// Write a CSV history (t, the state, each cabinet's total acceleration in g).
     #[arg(long, value_name = "OUT.csv")]
     history: Option<PathBuf>,
     /// Output interval of the history in seconds.
-    #[arg(long, value_name = "SEC", default_value_t = 5e-3)]
+    #[arg(
+        long,
+        value_name = "SEC",
+        default_value_t = 5e-3,
+        allow_negative_numbers = true
+    )]
     history_dt: f64,
     /// Initial state as a JSON array (default: at rest in the centre).
     #[arg(long, value_name = "JSON", allow_hyphen_values = true)]
@@ -84,6 +109,17 @@ pub struct Args {
 pub fn run(a: Args) -> Result<()> {
     let sys = a.system.build()?;
     let choice = a.model.unwrap_or_default();
+    check_finite("--scale", a.scale)?;
+    check_finite("--angle", a.angle)?;
+    if !(a.atol > 0.0 && a.atol.is_finite()) {
+        bail!(
+            "--atol {}: expected a positive number (the run starts from rest, where only atol bounds the error)",
+            a.atol
+        );
+    }
+    if !(a.history_dt.is_finite() && a.history_dt >= 1e-6) {
+        bail!("--history-dt {}: expected at least 1e-6 s", a.history_dt);
+    }
     match &a.record {
         Some(path) => {
             let rec = Record::from_file(path)?;
@@ -218,7 +254,15 @@ impl<S: Signal> ModelVisitor for Run<'_, S> {
             "wall_s": result.wall_s,
             "warnings": warnings,
         });
-        println!("{out}");
+        out!("{out}");
         Ok(())
     }
+}
+
+/// A flag's value must be a finite number.
+fn check_finite(flag: &str, v: f64) -> Result<()> {
+    if !v.is_finite() {
+        bail!("{flag} {v}: expected a finite number");
+    }
+    Ok(())
 }

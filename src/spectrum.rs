@@ -18,7 +18,7 @@ pub struct Args {
     #[arg(value_name = "RECORD")]
     record: String,
     /// Damping ratio (0.02 = 2%).
-    #[arg(long, default_value_t = 0.02)]
+    #[arg(long, default_value_t = 0.02, allow_negative_numbers = true)]
     damping: f64,
     /// Shortest and longest period (s).
     #[arg(long, value_name = "LO,HI", default_value = "0.02,10", value_parser = crate::args::parse_pair)]
@@ -49,10 +49,16 @@ pub fn run(a: Args) -> Result<()> {
     if !(a.damping >= 0.0 && a.damping < 1.0) {
         anyhow::bail!("--damping must be in [0, 1), got {}", a.damping);
     }
-    if !(a.periods[0] > 0.0 && a.periods[1] > a.periods[0]) || a.count < 2 {
-        anyhow::bail!("--periods LO,HI needs 0 < LO < HI and --count at least 2");
+    if !(a.periods[0] > 0.0 && a.periods[1] > a.periods[0] && (2..=100_000).contains(&a.count)) {
+        anyhow::bail!("--periods LO,HI needs 0 < LO < HI, and --count 2 to 100000 periods");
     }
     let comp = usize::from(a.component == "y");
+    if comp == 1 && !rec.biaxial {
+        anyhow::bail!(
+            "--component y: {} has one component (its motion is x; rotate it with --angle in simulate)",
+            rec.name
+        );
+    }
     let periods = log_periods(a.periods[0], a.periods[1], a.count);
     let sp = response_spectrum(&rec, comp, a.damping, &periods);
     let mut table = String::from("period_s,psa_g,psv_m_per_s,sd_m\n");

@@ -25,25 +25,25 @@ pub struct FreeArgs {
     #[command(flatten)]
     system: crate::args::SystemArgs,
     /// Sampling rate (Hz).
-    #[arg(long, default_value_t = 256.0)]
+    #[arg(long, default_value_t = 256.0, allow_negative_numbers = true)]
     fs: f64,
     /// Length (s).
-    #[arg(long, default_value_t = 12.0)]
+    #[arg(long, default_value_t = 12.0, allow_negative_numbers = true)]
     duration: f64,
     /// Pulse direction (degrees; 90 = front-to-back, as in the paper's test).
     #[arg(long, default_value_t = 90.0, allow_negative_numbers = true)]
     angle: f64,
     /// String-potentiometer noise on ux, uy (m, 1σ).
-    #[arg(long, default_value_t = 5e-4)]
+    #[arg(long, default_value_t = 5e-4, allow_negative_numbers = true)]
     noise_disp: f64,
     /// Noise on theta (rad, 1σ).
-    #[arg(long, default_value_t = 2e-4)]
+    #[arg(long, default_value_t = 2e-4, allow_negative_numbers = true)]
     noise_rot: f64,
     /// Accelerometer noise on ax_g, ay_g (g, 1σ).
-    #[arg(long, default_value_t = 5e-3)]
+    #[arg(long, default_value_t = 5e-3, allow_negative_numbers = true)]
     noise_acc: f64,
     /// Noise on the table input agx, agy (g, 1σ); 0 writes the table motion as its controller logs it.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     noise_input: f64,
     /// Drive the model with the closed-form pulse, not the sampled input (a fit then sees
     /// the sampling error of 20 ms pulses at --fs).
@@ -65,13 +65,13 @@ pub struct FloorArgs {
     #[arg(long, default_value_t = 2026)]
     seed: u64,
     /// Length in seconds.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
     duration: f64,
     /// Sample interval in seconds.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     dt: f64,
     /// The scaling at which the calibration configuration should first impact.
-    #[arg(long, default_value_t = 0.675)]
+    #[arg(long, default_value_t = 0.675, allow_negative_numbers = true)]
     impact_at: f64,
     /// N of the calibration configuration (e_y = 0, 0°).
     #[arg(long, default_value_t = 2)]
@@ -129,7 +129,7 @@ fn free_response(a: FreeArgs) -> Result<()> {
         "sampling": spec,
     });
     std::fs::write(&sidecar, serde_json::to_string_pretty(&side)?)?;
-    println!(
+    out!(
         "{}",
         json!({"out": a.out.display().to_string(), "sidecar": sidecar.display().to_string(), "samples": rec.time.len()})
     );
@@ -198,7 +198,7 @@ fn floor(a: FloorArgs) -> Result<()> {
         "spectrum_match_at_unit_level": unit.match_table.iter().map(|(t, tg, ac)| json!({"period_s": t, "target_psa_g": tg, "psa_g": ac})).collect::<Vec<_>>(),
     });
     std::fs::write(&sidecar, serde_json::to_string_pretty(&side)?)?;
-    println!(
+    out!(
         "{}",
         json!({"out": a.out.display().to_string(), "sidecar": sidecar.display().to_string(), "factor": cal.factor, "unit_first_impact": cal.unit_first_impact, "pga_g": pga / ris_core::system::G, "worst_mismatch": unit.worst_mismatch})
     );

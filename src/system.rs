@@ -14,6 +14,6 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    print!("{}", a.system.build()?.to_toml_commented());
+    out!("{}", a.system.build()?.to_toml_commented().trim_end());
     Ok(())
 }

@@ -148,7 +148,7 @@ fn the_intervals_cover_the_truth_about_95_percent_of_the_time() {
     for k in 0..2 {
         let coverage = hits[k] as f64 / seeds as f64;
         let mean_z2 = z2[k] / seeds as f64;
-        // 24 draws at p = 0.95: P(coverage < 0.83) ≈ 1.6%; E z² = 1
+        // 24 draws at p = 0.95: P(coverage < 0.83) ≈ 0.6%; E z² = 1
         assert!(coverage >= 0.83, "parameter {k}: coverage {coverage:.2}");
         assert!(
             (0.4..2.0).contains(&mean_z2),
@@ -217,7 +217,7 @@ fn a_displacement_input_is_differentiated_and_fits() {
     assert!(disp.input_source.contains("ugx"));
     let r = fit_one(disp, 1, "slope,damping_scale", "");
     assert_eq!(r.status, Status::Converged, "{}", r.reason);
-    // smoothing spreads the 20 ms pulses: a small bias, but well under 0.1%
+    // smoothing spreads the 20 ms pulses: a small bias (slope within 0.1%, damping 0.2%)
     assert!(
         (r.fitted["slope"] / SLOPE - 1.0).abs() < 1e-3,
         "{:?}",
@@ -387,4 +387,39 @@ fn bad_records_and_requests_are_clear_errors() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("colour"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn an_invalid_model_beside_the_current_point_is_not_fatal() {
+    // slope 1e-4 with bounds admitting s ≤ 0: the finite-difference step below crosses
+    // into invalid bowls (s must be positive) and falls back to one-sided differences;
+    // trial steps into them are rejected steps, not errors
+    let rec = FreeResponseRecord::from_file(&data("free_response_N1.csv")).unwrap();
+    let mut sys = start(1);
+    sys.bowl.slope = 1e-4;
+    let problem = Problem::new(rec, sys, Some((0.0, 4.0)), &BTreeMap::new()).unwrap();
+    let mut params = parse_fit("slope", 2).unwrap();
+    apply_bounds(&mut params, "slope=-1:1").unwrap();
+    let settings = FitSettings {
+        jacobian: JacobianSource::FiniteDifference,
+        max_iterations: 4,
+        ..FitSettings::default()
+    };
+    let r = fit(&[problem], &params, &settings).unwrap();
+    assert!(r.fitted["slope"] > 0.0, "{:?} {}", r.fitted, r.reason);
+}
+
+#[test]
+fn too_few_residuals_and_repeated_names_are_clear_errors() {
+    let mut rec = FreeResponseRecord::from_file(&data("free_response_N1.csv")).unwrap();
+    rec.channels.retain(|(c, _)| matches!(c, Channel::Uy));
+    // five samples of one channel cannot determine slope and the four damping-law terms
+    let noise = BTreeMap::from([(Channel::Uy, 5e-4)]);
+    let problem = Problem::new(rec, start(1), Some((1.0, 1.016)), &noise).unwrap();
+    assert_eq!(problem.window.1 - problem.window.0, 5);
+    let params = parse_fit("slope,damping_law", 2).unwrap();
+    let err = fit(&[problem], &params, &FitSettings::default()).unwrap_err();
+    assert!(err.to_string().contains("5 residuals"), "{err}");
+    let err = parse_fit("slope,damping_scale,slope", 2).unwrap_err();
+    assert!(err.to_string().contains("twice"), "{err}");
 }

@@ -43,7 +43,9 @@ pub enum Status {
     Converged,
     /// The iteration limit was reached.
     MaxIterations,
-    /// No further progress (the trust region collapsed, or the subproblem failed).
+    /// No further progress: twelve trial steps in a row were rejected, or the step
+    /// subproblem failed. (A trust region that shrinks below xtol is `Converged`: no
+    /// resolvable step lowers the cost.)
     Stalled,
 }
 
@@ -151,7 +153,7 @@ pub struct Report {
     pub fitted: BTreeMap<String, f64>,
     /// Standard errors.
     pub stderr: BTreeMap<String, f64>,
-    /// 95% confidence intervals [low, high].
+    /// 95% confidence intervals [low, high], clipped to the bounds.
     pub ci95: BTreeMap<String, [f64; 2]>,
     /// Correlations between the estimates.
     pub correlation: BTreeMap<String, BTreeMap<String, f64>>,
@@ -231,16 +233,30 @@ fn evaluate(
                     (p[k] + h).min(params[k].upper),
                     (p[k] - h).max(params[k].lower),
                 );
-                let side = |v: f64, evals: &mut usize| -> Result<DVector<f64>> {
+                // a side where the model is invalid (bounds that admit invalid systems,
+                // say R sin(atan s) ≥ r_o) falls back to the one-sided difference
+                let side = |v: f64, evals: &mut usize| -> (f64, DVector<f64>) {
                     if v == p[k] {
-                        return Ok(r.clone());
+                        return (v, r.clone());
                     }
                     let mut q = p.to_vec();
                     q[k] = v;
-                    Ok(evaluate(problems, params, &q, None, s, evals)?.0)
+                    match evaluate(problems, params, &q, None, s, evals) {
+                        Ok((rv, _)) => (v, rv),
+                        Err(_) => (p[k], r.clone()),
+                    }
                 };
-                let rp = side(hi, evals)?;
-                let rm = side(lo, evals)?;
+                let (hi, rp) = side(hi, evals);
+                let (lo, rm) = side(lo, evals);
+                if hi == lo {
+                    return Err(Error::invalid(
+                        &params[k].name,
+                        format!(
+                            "no finite-difference step around {} gives a valid model",
+                            p[k]
+                        ),
+                    ));
+                }
                 for i in 0..r.len() {
                     j[(i, k)] = (rp[i] - rm[i]) / (hi - lo);
                 }
@@ -368,6 +384,38 @@ pub fn fit(problems: &[Problem], params: &[Param], settings: &FitSettings) -> Re
     if problems.is_empty() {
         return Err(Error::invalid("--record", "give at least one record"));
     }
+    for q in params {
+        if !(q.lower <= q.upper) {
+            return Err(Error::invalid(
+                &q.name,
+                format!("bounds [{}, {}] are not an interval", q.lower, q.upper),
+            ));
+        }
+    }
+    for pr in problems {
+        let (i0, i1) = pr.window;
+        if i0 >= i1 || i1 > pr.record.time.len() {
+            return Err(Error::invalid(
+                "--window",
+                format!("no samples of {} in the window", pr.record.name),
+            ));
+        }
+        if let Some((c, _)) = pr
+            .record
+            .channels
+            .iter()
+            .find(|(c, _)| !pr.noise.get(c).is_some_and(|s| *s > 0.0 && s.is_finite()))
+        {
+            return Err(Error::invalid(
+                "noise",
+                format!(
+                    "{} of {} has no positive noise level",
+                    c.column(),
+                    pr.record.name
+                ),
+            ));
+        }
+    }
     let planks = problems[0].system.cabinets + 1;
     if params
         .iter()
@@ -400,6 +448,16 @@ pub fn fit(problems: &[Problem], params: &[Param], settings: &FitSettings) -> Re
         settings,
         &mut evals,
     )?;
+    if r.len() <= params.len() {
+        return Err(Error::invalid(
+            "--window",
+            format!(
+                "{} residuals cannot determine {} parameters: widen the window or add channels",
+                r.len(),
+                params.len()
+            ),
+        ));
+    }
     let mut cost = 0.5 * r.norm_squared();
     let mut radius = settings.initial_radius;
     let mut status = Status::MaxIterations;
@@ -409,6 +467,7 @@ pub fn fit(problems: &[Problem], params: &[Param], settings: &FitSettings) -> Re
     );
     let mut iterations = 0;
     let mut rejects = 0;
+    let mut last_failure: Option<String> = None;
     while iterations < settings.max_iterations {
         iterations += 1;
         let jm = j.as_ref().expect("Jacobian");
@@ -455,8 +514,14 @@ pub fn fit(problems: &[Problem], params: &[Param], settings: &FitSettings) -> Re
             break;
         }
         let trial: Vec<f64> = p.iter().zip(&delta).map(|(a, b)| a + b).collect();
-        let (rt, _) = evaluate(problems, params, &trial, None, settings, &mut evals)?;
-        let cost_t = 0.5 * rt.norm_squared();
+        // a trial where the model is invalid or the run fails is a rejected step
+        let cost_t = match evaluate(problems, params, &trial, None, settings, &mut evals) {
+            Ok((rt, _)) => 0.5 * rt.norm_squared(),
+            Err(e) => {
+                last_failure = Some(e.to_string());
+                f64::INFINITY
+            }
+        };
         let actual = cost - cost_t;
         let pred = cost - predicted;
         let rho = if pred > 0.0 { actual / pred } else { -1.0 };
@@ -496,8 +561,13 @@ pub fn fit(problems: &[Problem], params: &[Param], settings: &FitSettings) -> Re
             }
             if rejects >= 12 {
                 status = Status::Stalled;
-                reason =
-                    format!("no decrease after {rejects} trial steps (trust radius {radius:.2e})");
+                reason = format!(
+                    "no decrease after {rejects} trial steps (trust radius {radius:.2e}){}",
+                    last_failure
+                        .as_ref()
+                        .map(|e| format!("; last failed trial: {e}"))
+                        .unwrap_or_default()
+                );
                 break;
             }
         }
@@ -519,7 +589,14 @@ pub fn fit(problems: &[Problem], params: &[Param], settings: &FitSettings) -> Re
         let se = cov[(k, k)].sqrt();
         fitted.insert(q.name.clone(), p[k]);
         stderr.insert(q.name.clone(), se);
-        ci95.insert(q.name.clone(), [p[k] - 1.96 * se, p[k] + 1.96 * se]);
+        // the interval within the bounds the fit honoured
+        ci95.insert(
+            q.name.clone(),
+            [
+                (p[k] - 1.96 * se).max(q.lower),
+                (p[k] + 1.96 * se).min(q.upper),
+            ],
+        );
         let row: BTreeMap<String, f64> = params
             .iter()
             .enumerate()

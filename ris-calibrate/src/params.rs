@@ -91,6 +91,14 @@ pub fn parse_fit(list: &str, planks: usize) -> Result<Vec<Param>> {
             "name at least one parameter to fit",
         ));
     }
+    for (k, p) in out.iter().enumerate() {
+        if out[..k].iter().any(|q| q.name == p.name) {
+            return Err(Error::invalid(
+                "--fit",
+                format!("'{}' is named twice", p.name),
+            ));
+        }
+    }
     let has = |f: &dyn Fn(&Kind) -> bool| out.iter().filter(|p| f(&p.kind)).count();
     if has(&|k| matches!(k, Kind::DampingScale)) > 0
         && has(&|k| matches!(k, Kind::DampingLaw(_) | Kind::DampingPlank(_))) > 0
@@ -176,7 +184,8 @@ pub fn apply(sys: &System, params: &[Param], values: &[f64]) -> Result<System> {
         .iter()
         .any(|p| matches!(p.kind, Kind::DampingPlank(_)))
     {
-        // per-plank damping: start from the current coefficients, then set the planks
+        // per-plank damping: one coefficient for both bearings of a plank (the others keep
+        // their current values; `value` starts a plank from the mean of its two)
         let g = Geometry::new(sys)?;
         s.damping.model = DampingModel::PerBearing;
         s.damping.scale = 1.0;

@@ -8,7 +8,7 @@
 //!
 //! Table displacement is differentiated by a Whittaker-Henderson smoother (a discrete
 //! penalised spline: least squares with a penalty λ on third differences, λ set for a
-//! half-power cutoff at 20 Hz), then by central second differences.
+//! gain of ½ at the cutoff, 20 Hz by default), then by central second differences.
 
 use crate::error::{Error, Result};
 use ris_core::record::{Record, table};
@@ -96,10 +96,7 @@ impl FreeResponseRecord {
 
     /// Reads a record file, smoothing a displacement input (ugx, ugy) to `cutoff_hz`.
     pub fn from_file_with_cutoff(path: &std::path::Path, cutoff_hz: f64) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| ris_core::Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = ris_core::error::read_text(path)?;
         Self::parse_with_cutoff(&text, &path.display().to_string(), cutoff_hz)
     }
 
@@ -134,14 +131,17 @@ impl FreeResponseRecord {
         table::check_time(path, &times)?;
         let time: Vec<f64> = times.iter().map(|x| x.1).collect();
         let col = |k: usize| -> Vec<f64> { tab.rows.iter().map(|(_, v)| v[k]).collect() };
-        if !(has(1) && has(2) || has(3) && has(4)) {
-            return Err(ris_core::Error::parse(
+        let missing_input = || -> Error {
+            ris_core::Error::parse(
                 path,
                 tab.header_line,
                 "header",
                 format!("missing columns: expected the table input as 'agx, agy' (m/s²) or 'ugx, ugy' (m); found [{}]", tab.columns.join(", ")),
             )
-            .into());
+            .into()
+        };
+        if !(has(1) && has(2) || has(3) && has(4)) {
+            return Err(missing_input());
         }
         if !(5..10).any(has) {
             return Err(ris_core::Error::parse(
@@ -183,13 +183,7 @@ impl FreeResponseRecord {
                 ),
             )
         } else {
-            return Err(ris_core::Error::parse(
-                path,
-                tab.header_line,
-                "header",
-                format!("missing columns: expected the table input as 'agx, agy' (m/s²) or 'ugx, ugy' (m); found [{}]", tab.columns.join(", ")),
-            )
-            .into());
+            return Err(missing_input());
         };
         let channels: Vec<(Channel, Vec<f64>)> = Channel::ALL
             .iter()
@@ -245,10 +239,11 @@ impl FreeResponseRecord {
                 _ => {}
             }
         }
-        let input = Record::new(path, time.clone(), accel, true)?;
+        let input = Record::new(path, time, accel, true)?;
         Ok(Self {
             name: path.to_string(),
-            time,
+            // as the input's (shifted to begin at 0 if the file's times begin earlier)
+            time: input.time.clone(),
             input,
             input_source: source,
             channels,

@@ -14,7 +14,7 @@ use nalgebra::DMatrix;
 use ris_core::integrate::{
     DenseOutput, Dopri5, Dopri5Settings, Integrator, Observer, OdeProblem, Tolerances,
 };
-use ris_core::model::{BALLS, ModelChoice, ModelVisitor, kink_functions, with_model};
+use ris_core::model::{ModelChoice, ModelVisitor, kink_functions, with_model};
 use ris_core::record::{Excitation, GroundMotion, Record};
 use ris_core::{Model, System};
 use std::cell::RefCell;
@@ -79,13 +79,49 @@ impl<M: Model, G: GroundMotion> OdeProblem for Sensitive<'_, M, G> {
     }
 }
 
-/// Samples the (augmented) state and its derivative at the record's times.
-struct Sampler<'a> {
+/// Integrates and fills in the derivatives at the samples at or before `t0`, which the
+/// integrator never steps over (there the state is `y0` and its derivative f(t0, y0)).
+fn run<P: OdeProblem>(
+    d: &mut Dopri5,
+    prob: &P,
+    t0: f64,
+    y0: &[f64],
+    t_end: f64,
+    sampler: &mut Sampler<'_>,
+) -> Result<()> {
+    d.integrate(prob, t0, y0, t_end, sampler)?;
+    let mut dy0 = vec![0.0; y0.len()];
+    prob.rhs(t0, y0, &mut dy0);
+    for (t, dy) in sampler.times.iter().zip(&mut sampler.dy) {
+        if *t > t0 {
+            break;
+        }
+        dy.copy_from_slice(&dy0[..sampler.m]);
+    }
+    Ok(())
+}
+
+/// Samples the first `m` components of the (augmented) state and their derivatives at the
+/// record's times.
+pub(crate) struct Sampler<'a> {
     times: &'a [f64],
     next: usize,
-    y: Vec<Vec<f64>>,
-    dy: Vec<Vec<f64>>,
+    pub(crate) y: Vec<Vec<f64>>,
+    pub(crate) dy: Vec<Vec<f64>>,
     m: usize,
+}
+
+impl<'a> Sampler<'a> {
+    /// A sampler of `m` components at `times` (increasing).
+    pub(crate) fn new(times: &'a [f64], m: usize) -> Self {
+        Self {
+            times,
+            next: 0,
+            y: Vec::with_capacity(times.len()),
+            dy: Vec::with_capacity(times.len()),
+            m,
+        }
+    }
 }
 
 impl Observer for Sampler<'_> {
@@ -125,17 +161,15 @@ impl ModelVisitor for Simulate<'_> {
         let n = model.n_states();
         let ground = Excitation::new(&self.rec.input, 1.0, 0.0);
         let times = &self.rec.time[self.window.0..self.window.1];
-        let t_end = times[times.len() - 1];
+        let Some(&t_end) = times.last() else {
+            return Err(Error::invalid("--window", "the window holds no samples"));
+        };
+        // the array is at rest on the bowls' centres at the record's first sample
+        let t0 = self.rec.time[0];
         let settings = Dopri5Settings::with_tol(self.tol.clone());
         let p = if self.chain.is_some() { self.p } else { 0 };
         let m = n * (1 + p);
-        let mut sampler = Sampler {
-            times,
-            next: 0,
-            y: Vec::with_capacity(times.len()),
-            dy: Vec::with_capacity(times.len()),
-            m,
-        };
+        let mut sampler = Sampler::new(times, m);
         let mut d = Dopri5::new(settings);
         match self.chain {
             Some(c) => {
@@ -161,11 +195,11 @@ impl ModelVisitor for Simulate<'_> {
                         DMatrix::zeros(n, p),
                     )),
                 };
-                d.integrate(&prob, 0.0, &vec![0.0; m], t_end, &mut sampler)?;
+                run(&mut d, &prob, t0, &vec![0.0; m], t_end, &mut sampler)?;
             }
             None => {
                 let prob = ris_core::model::Forced::new(model, &ground);
-                d.integrate(&prob, 0.0, &vec![0.0; n], t_end, &mut sampler)?;
+                run(&mut d, &prob, t0, &vec![0.0; n], t_end, &mut sampler)?;
             }
         }
         let idx = |c: Channel| match c {
@@ -205,7 +239,6 @@ impl ModelVisitor for Simulate<'_> {
                 sens.push(s);
             }
         }
-        let _ = BALLS;
         Ok(Response {
             values,
             sensitivities: (p > 0).then_some(sens),
@@ -231,6 +264,15 @@ pub fn respond(
         None
     };
     let choice = if with_sens {
+        if !ris_core::model::COMPILED_CABINETS.contains(&sys.cabinets) {
+            return Err(Error::invalid(
+                "--jacobian",
+                format!(
+                    "sensitivities need a compiled model's parameter Jacobian, and ris ships compiled models for N = 1, 2, 4, 8 only (this record has N = {}); use --jacobian fd",
+                    sys.cabinets
+                ),
+            ));
+        }
         ModelChoice::Compiled
     } else {
         ModelChoice::Auto

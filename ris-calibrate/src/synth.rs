@@ -1,14 +1,14 @@
 //! Synthetic free-response records: the MODEL-NOTES table pulse through a model with known
 //! parameters, sampled like a test rig, with sensor noise.
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::record::{Channel, FreeResponseRecord, GRAVITY};
-use ris_core::integrate::{DenseOutput, Dopri5, Dopri5Settings, Integrator, Observer, Tolerances};
+use crate::residuals::Sampler;
+use ris_core::integrate::{Dopri5, Dopri5Settings, Integrator, Tolerances};
 use ris_core::model::{Forced, ModelChoice, ModelVisitor, with_model};
 use ris_core::record::{Excitation, GroundMotion, Record, TablePulse};
 use ris_core::{Model, System};
 use serde::Serialize;
-use std::ops::ControlFlow;
 
 /// How a record is made.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -70,33 +70,6 @@ impl Gauss {
     }
 }
 
-struct Samples {
-    times: Vec<f64>,
-    next: usize,
-    y: Vec<Vec<f64>>,
-    dy: Vec<Vec<f64>>,
-}
-impl Observer for Samples {
-    fn start(&mut self, _t0: f64, y0: &[f64]) {
-        self.y.push(y0[..6].to_vec());
-        self.dy.push(vec![0.0; 6]);
-        self.next = 1;
-    }
-    fn step(&mut self, s: &dyn DenseOutput) -> ControlFlow<()> {
-        while self.next < self.times.len() && self.times[self.next] <= s.t() {
-            let t = self.times[self.next];
-            let mut y = vec![0.0; 6];
-            let mut dy = vec![0.0; 6];
-            s.interpolate(t, &mut y);
-            s.interpolate_derivative(t, &mut dy);
-            self.y.push(y);
-            self.dy.push(dy);
-            self.next += 1;
-        }
-        ControlFlow::Continue(())
-    }
-}
-
 struct Run<'a, G> {
     spec: &'a SynthSpec,
     times: &'a [f64],
@@ -108,12 +81,7 @@ type Histories = (Vec<Vec<f64>>, Vec<Vec<f64>>);
 impl<G: GroundMotion> ModelVisitor for Run<'_, G> {
     type Output = Result<Histories>;
     fn visit<M: Model>(self, m: &M) -> Self::Output {
-        let mut obs = Samples {
-            times: self.times.to_vec(),
-            next: 0,
-            y: vec![],
-            dy: vec![],
-        };
+        let mut obs = Sampler::new(self.times, 6);
         let mut d = Dopri5::new(Dopri5Settings::with_tol(Tolerances::new(1e-11, 1e-14)));
         d.integrate(
             &Forced::new(m, &self.ground),
@@ -157,6 +125,37 @@ fn logged_pulse(p: &TablePulse, times: &[f64], mut a: Vec<[f64; 2]>) -> Vec<[f64
 /// A free-response record of `sys` under the table pulse, sampled at `spec.fs_hz` with
 /// sensor noise on the channels (and on the input if `noise_input_g` > 0).
 pub fn free_response(sys: &System, spec: &SynthSpec) -> Result<FreeResponseRecord> {
+    // at least two samples inside each 20 ms half-sine, at most ~10⁸ samples
+    if !(spec.fs_hz.is_finite() && spec.fs_hz >= 100.0) {
+        return Err(Error::invalid(
+            "--fs",
+            format!(
+                "sampling rate {} Hz: expected at least 100 Hz (the pulse's half-sines last 20 ms)",
+                spec.fs_hz
+            ),
+        ));
+    }
+    if !(spec.duration_s > 0.0 && spec.duration_s * spec.fs_hz <= 1e8) {
+        return Err(Error::invalid(
+            "--duration",
+            format!(
+                "{} s at {} Hz: expected a positive length of at most 1e8 samples",
+                spec.duration_s, spec.fs_hz
+            ),
+        ));
+    }
+    let noises = [
+        ("--noise-disp", spec.noise_disp_m),
+        ("--noise-rot", spec.noise_rot_rad),
+        ("--noise-acc", spec.noise_acc_g),
+        ("--noise-input", spec.noise_input_g),
+    ];
+    if let Some((flag, v)) = noises.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
+        return Err(Error::invalid(
+            *flag,
+            format!("noise level {v}: expected a finite σ ≥ 0"),
+        ));
+    }
     let n = (spec.duration_s * spec.fs_hz).round() as usize + 1;
     let times: Vec<f64> = (0..n).map(|k| k as f64 / spec.fs_hz).collect();
     let shape = TablePulse::default();

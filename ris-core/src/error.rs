@@ -122,3 +122,22 @@ impl Error {
 
 /// The crate's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Reads a text file, naming the line of the first invalid UTF-8 byte (exports from
+/// data-acquisition software are sometimes Latin-1).
+pub fn read_text(path: &std::path::Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let good = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..good].iter().filter(|b| **b == b'\n').count() + 1;
+        Error::parse(
+            path.display().to_string(),
+            line,
+            "text",
+            "not valid UTF-8 (save the file as UTF-8; Latin-1 characters such as ° or µ need converting)",
+        )
+    })
+}

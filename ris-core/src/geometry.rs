@@ -5,7 +5,7 @@
 
 use crate::bowl::Bowl;
 use crate::damping::DampingModel;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::system::{OutputPoint, System};
 
 /// Everything the equations of motion need, derived once from a [`System`].
@@ -98,6 +98,18 @@ impl Geometry {
             }
             DampingModel::None => vec![0.0; n],
         };
+        if let Some(i) = damping.iter().position(|c| !(c.is_finite() && *c >= 0.0)) {
+            return Err(Error::invalid(
+                "damping.law",
+                format!(
+                    "Eq. (14) with these coefficients gives c_{} = {:.4} N·s/m for bearing {} (m_i = {:.1} kg); damping must be >= 0",
+                    i + 1,
+                    damping[i],
+                    i + 1,
+                    bearing_mass[i]
+                ),
+            ));
+        }
         let total_mass = n_cab as f64 * m;
         let inertia_o = xi
             .iter()

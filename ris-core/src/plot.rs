@@ -15,6 +15,18 @@ fn perr<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> Error + '_ {
     }
 }
 
+/// Draws the chart's legend in the style every figure shares.
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    c: &mut ChartContext<'a, DB, CT>,
+    path: &Path,
+) -> Result<()> {
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(perr(path))
+}
+
 const COLOURS: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
@@ -126,12 +138,7 @@ pub fn ida_figure(path: &Path, results: &[PointResult], angle: f64, quantity: &s
                     .map_err(perr(path))?;
             }
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(perr(path))?;
+        legend(&mut chart, path)?;
     }
     root.present().map_err(perr(path))?;
     Ok(())
@@ -198,11 +205,7 @@ pub fn performance_figure(path: &Path, sum: &[Summary], angle: f64) -> Result<()
         )
         .map_err(perr(path))?;
     }
-    c.configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(perr(path))?;
+    legend(&mut c, path)?;
     let xmax_e = eys.iter().cloned().fold(0.0, f64::max) * 100.0 + 2.0;
     let mut c = ChartBuilder::on(&right)
         .caption(
@@ -236,11 +239,7 @@ pub fn performance_figure(path: &Path, sum: &[Summary], angle: f64) -> Result<()
         )
         .map_err(perr(path))?;
     }
-    c.configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(perr(path))?;
+    legend(&mut c, path)?;
     root.present().map_err(perr(path))?;
     Ok(())
 }
@@ -473,11 +472,7 @@ pub fn step_size_figure(
                 PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2))
             });
     }
-    c.configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(perr(path))?;
+    legend(&mut c, path)?;
     root.present().map_err(perr(path))?;
     Ok(())
 }
@@ -530,11 +525,7 @@ pub fn fit_figure(path: &Path, panels: &[FitPanel]) -> Result<()> {
             .map_err(perr(path))?
             .label("fitted")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RED.stroke_width(2)));
-        c.configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(perr(path))?;
+        legend(&mut c, path)?;
     }
     root.present().map_err(perr(path))?;
     Ok(())

@@ -149,8 +149,17 @@ pub fn simulate<M: Model, G: GroundMotion, O: Observer + ?Sized>(
             format!("must be positive, got {}", opts.duration),
         ));
     }
-    if !(opts.peak_interval > 0.0) {
-        return Err(crate::Error::invalid("peak_interval", "must be positive"));
+    if !(opts.peak_interval >= 1e-6 && opts.peak_interval.is_finite()) {
+        return Err(crate::Error::invalid(
+            "peak_interval",
+            format!("must be at least 1e-6 s, got {}", opts.peak_interval),
+        ));
+    }
+    if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
+        return Err(crate::Error::invalid(
+            "initial state",
+            format!("value {} is not finite", i + 1),
+        ));
     }
     let problem = Forced::new(model, ground);
     let mut tracker = PeakTracker::new(model, ground, opts.peak_interval, opts.peak_sampling);

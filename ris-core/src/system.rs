@@ -280,6 +280,14 @@ impl System {
                 format!("must be >= 0, got {}", d.scale),
             ));
         }
+        positive("damping.law.break_mass_kg", d.law.break_mass_kg)?;
+        let law = [d.law.quadratic, d.law.linear, d.law.slope, d.law.intercept];
+        if !law.iter().all(|c| c.is_finite()) {
+            return Err(Error::invalid(
+                "damping.law",
+                format!("coefficients must be finite, got {law:?}"),
+            ));
+        }
         if d.model == DampingModel::PerBearing {
             if d.per_bearing_ns_per_m.len() != self.bearings() {
                 return Err(Error::invalid(
@@ -315,15 +323,10 @@ impl System {
                 .unwrap_or(0);
             Error::parse(name, line, "toml", e.message().trim().to_string())
         })?;
-        sys.validate().map_err(|e| match e {
+        // validation, including what only the derived geometry shows (Eq. 14's c_i)
+        crate::geometry::Geometry::new(&sys).map_err(|e| match e {
             Error::Invalid { field, message } => {
-                let key = field.rsplit('.').next().unwrap_or(&field).to_string();
-                let line = text
-                    .lines()
-                    .position(|l| l.trim_start().starts_with(&key))
-                    .map(|i| i + 1)
-                    .unwrap_or(0);
-                Error::parse(name, line, field, message)
+                Error::parse(name, line_of_field(text, &field), field, message)
             }
             other => other,
         })?;
@@ -332,10 +335,7 @@ impl System {
 
     /// Reads and validates a TOML file.
     pub fn from_toml_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::error::read_text(path)?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
 
@@ -431,6 +431,33 @@ fn align_comments(text: &str) -> String {
     out
 }
 
+/// The 1-based line of `field` ("key", "table.key" or "table.sub.key") in TOML text: the
+/// key's line inside its table, else the table's header, else 0 (not in the file).
+fn line_of_field(text: &str, field: &str) -> usize {
+    let (table, key) = field.rsplit_once('.').unwrap_or(("", field));
+    let mut current = String::new();
+    let (mut header, mut own_table) = (0, 0);
+    for (i, l) in text.lines().enumerate() {
+        let t = l.trim_start().trim_start_matches('\u{feff}');
+        if let Some(rest) = t.strip_prefix('[') {
+            current = rest.split(']').next().unwrap_or("").trim().to_string();
+            if current == table {
+                header = i + 1;
+            }
+            if current == field {
+                own_table = i + 1;
+            }
+            continue;
+        }
+        let k = t.split('=').next().unwrap_or("").trim().trim_matches('"');
+        if current == table && k == key {
+            return i + 1;
+        }
+    }
+    // a field that is a table ("damping.law") is at its header
+    if own_table > 0 { own_table } else { header }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -476,6 +503,49 @@ mod tests {
         assert!(e.to_string().contains("bogus"), "{e}");
         let e = System::from_toml_str("cabinets = \"two\"\n", "s").unwrap_err();
         assert!(e.to_string().starts_with("s:1:"), "{e}");
+        // the key's line inside its own table, not the first key of that name
+        let text = System::with_cabinets(2).to_toml_commented();
+        let set = |table: &str, key: &str, value: &str| -> (String, usize) {
+            let mut current = String::new();
+            let mut at = 0;
+            let lines: Vec<String> = text
+                .lines()
+                .enumerate()
+                .map(|(i, l)| {
+                    if let Some(r) = l.strip_prefix('[') {
+                        current = r.split(']').next().unwrap().to_string();
+                    } else if current == table && l.split('=').next().unwrap().trim() == key {
+                        at = i + 1;
+                        return format!("{key} = {value}");
+                    }
+                    l.to_string()
+                })
+                .collect();
+            (lines.join("\n"), at)
+        };
+        let (broken, at) = set("balls", "radius_m", "0.0");
+        let e = System::from_toml_str(&broken, "t").unwrap_err().to_string();
+        assert!(e.starts_with(&format!("t:{at}: balls.radius_m")), "{e}");
+        // Eq. (14) constants that make a bearing's damping negative
+        let (broken, _) = set("damping.law", "intercept", "-9300.8");
+        let e = System::from_toml_str(&broken, "t").unwrap_err().to_string();
+        assert!(e.contains("damping must be >= 0"), "{e}");
+        let header = text
+            .lines()
+            .position(|l| l.starts_with("[damping.law]"))
+            .unwrap()
+            + 1;
+        assert!(e.starts_with(&format!("t:{header}: damping.law")), "{e}");
+        let (broken, at) = set("damping.law", "break_mass_kg", "-160");
+        let e = System::from_toml_str(&broken, "t").unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!("t:{at}: damping.law.break_mass_kg")),
+            "{e}"
+        );
+        let (broken, at) = set("damping.law", "slope", "nan");
+        let e = System::from_toml_str(&broken, "t").unwrap_err().to_string();
+        assert!(e.contains("damping.law"), "{e}");
+        assert!(at > 0);
     }
 
     #[test]

@@ -597,12 +597,12 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             params[7 + #n] = sys.balls.radius_m;
         }
     } else {
+        let msg = format!(
+            "the compiled model for N = {cabinets} ({name}) treats the balls as massless (Eq. 11); give them mass with a model compiled by ris_model! with ball_inertia = true"
+        );
         quote! {
             if sys.balls.mass_kg > 0.0 {
-                return Err(::ris_core::Error::invalid(
-                    "balls.mass_kg",
-                    concat!(stringify!(#name), " has massless balls; compile a model with ball_inertia = true"),
-                ));
+                return Err(::ris_core::Error::invalid("balls.mass_kg", #msg));
             }
         }
     };

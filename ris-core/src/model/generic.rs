@@ -33,8 +33,18 @@ pub struct GenericModel {
 }
 
 impl GenericModel {
-    /// The model of a system (validated).
+    /// The model of a system (validated). Its balls must be massless, as in the paper:
+    /// ball inertia exists only in models compiled with `ball_inertia = true`.
     pub fn new(sys: &System) -> Result<Self> {
+        if sys.balls.mass_kg > 0.0 {
+            return Err(crate::Error::invalid(
+                "balls.mass_kg",
+                format!(
+                    "{} kg: the generic model treats the balls as massless (Eq. 11); give them mass with a model compiled by ris_model! with ball_inertia = true",
+                    sys.balls.mass_kg
+                ),
+            ));
+        }
         Ok(Self {
             geom: Geometry::new(sys)?,
         })

@@ -53,7 +53,8 @@ pub fn parse(text: &str, path: &str) -> Result<Record> {
             format!("time step must be positive, got {dt}"),
         ));
     }
-    let mut values = Vec::with_capacity(npts);
+    // NPTS is only a claim: never reserve more than the text can hold
+    let mut values = Vec::with_capacity(npts.min(text.len() / 2 + 1));
     for (i, line) in lines.iter().enumerate().skip(4) {
         for tok in line.split([' ', '\t', ',']).filter(|s| !s.is_empty()) {
             let v = parse_number(tok).ok_or_else(|| {
@@ -102,7 +103,7 @@ pub fn parse(text: &str, path: &str) -> Result<Record> {
     if !name.is_empty() {
         r.description = name.to_string();
     }
-    r.warnings = warnings;
+    r.warnings.extend(warnings);
     Ok(r)
 }
 
@@ -113,7 +114,7 @@ fn parse_npts_dt(line: &str) -> Option<(usize, f64)> {
         let rest = up[pos..].trim_start().trim_start_matches('=').trim_start();
         let num: String = rest
             .chars()
-            .take_while(|c| c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'E'))
+            .take_while(|c| c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'E' | 'D'))
             .collect();
         parse_number(&num)
     };
@@ -155,6 +156,14 @@ mod tests {
         );
         assert!((r.sample(0.04)[0] - 0.5 * G).abs() < 1e-12);
         assert_eq!(r.description, "Test, 1/1/2000, Somewhere, 90");
+        // a Fortran exponent in DT, and an NPTS far beyond the values
+        let r = parse(
+            &format!("{HEAD}NPTS= 99999999999999, DT= 1.0D-02 SEC\n0.1 0.2\n"),
+            "d.AT2",
+        )
+        .unwrap();
+        assert_eq!(r.time, vec![0.0, 0.01]);
+        assert_eq!(r.warnings.len(), 1);
         let t = format!("{HEAD}    3    0.0200    NPTS, DT\n0.1 0.2 0.3\n");
         let r = parse(&t, "b.AT2").unwrap();
         assert!(r.warnings.is_empty());

@@ -11,6 +11,27 @@ const COLUMNS: [&str; 8] = ["t", "ag", "ag_g", "agx", "agy", "agx_g", "agy_g", "
 pub fn parse(text: &str, path: &str) -> Result<Record> {
     let (tab, idx) = table::parse(text, path, &COLUMNS)?;
     let has = |k: usize| idx[k].is_some();
+    // more than one description of the motion is ambiguous: say so rather than pick one
+    let forms = [has(1), has(2), has(3) || has(4), has(5) || has(6)];
+    if forms.iter().filter(|f| **f).count() > 1 {
+        return Err(Error::parse(
+            path,
+            tab.header_line,
+            "header",
+            format!(
+                "ambiguous acceleration columns: give one of 'ag', 'ag_g', 'agx'+'agy' or 'agx_g'+'agy_g'; found [{}]",
+                tab.columns.join(", ")
+            ),
+        ));
+    }
+    if has(0) && has(7) {
+        return Err(Error::parse(
+            path,
+            tab.header_line,
+            "header",
+            "both 't' and 'time' columns: give one",
+        ));
+    }
     let t_col = if has(0) {
         0
     } else if has(7) {
@@ -121,5 +142,30 @@ mod tests {
         assert!(e.contains("no data rows"), "{e}");
         let e = parse("t,ag\n0,1\n", "x.csv").unwrap_err().to_string();
         assert!(e.contains("at least two samples"), "{e}");
+        // ambiguous headers and rows are errors, not a silent choice
+        let e = parse("t,ag,ag_g\n0,1,2\n1,1,2\n", "x.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("x.csv:1: header: ambiguous"), "{e}");
+        let e = parse("t,ag_g,agx,agy\n0,1,2,3\n1,1,2,3\n", "x.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("ambiguous"), "{e}");
+        let e = parse("t,ag_g,ag_g\n0,1,2\n1,1,2\n", "x.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("more than once"), "{e}");
+        let e = parse("t,ag\n0,1\n1,1,7\n", "x.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("x.csv:3: row: 3 fields"), "{e}");
+    }
+
+    #[test]
+    fn pre_event_samples_shift_the_record_to_begin_at_zero() {
+        let r = parse("t,ag\n-1,0\n-0.5,2\n1,0\n", "n.csv").unwrap();
+        assert_eq!(r.time, vec![0.0, 0.5, 2.0]);
+        assert_eq!(r.sample(0.5), [2.0, 0.0]);
+        assert!(r.warnings[0].contains("shifted by 1 s"), "{:?}", r.warnings);
     }
 }

@@ -81,6 +81,18 @@ impl Record {
         if !time.iter().all(|t| t.is_finite()) || !accel.iter().flatten().all(|a| a.is_finite()) {
             return Err(Error::invalid(name, "non-finite sample"));
         }
+        // the array starts at rest at t = 0: a record that begins earlier (pre-event
+        // samples at negative times) is shifted to begin there, and says so
+        let mut warnings = Vec::new();
+        let mut time = time;
+        if time[0] < 0.0 {
+            let t0 = time[0];
+            time.iter_mut().for_each(|t| *t -= t0);
+            warnings.push(format!(
+                "{name}: times begin at {t0} s; shifted by {} s so that the record begins at t = 0",
+                -t0
+            ));
+        }
         let dt = (time[time.len() - 1] - time[0]) / (time.len() - 1) as f64;
         let uniform = time
             .iter()
@@ -92,17 +104,14 @@ impl Record {
             time,
             accel,
             biaxial,
-            warnings: Vec::new(),
+            warnings,
             uniform_dt: uniform.then_some(dt),
         })
     }
 
     /// Reads a record, choosing the reader by extension: `.at2` → PEER AT2, else CSV.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::error::read_text(path)?;
         let name = path.display().to_string();
         let is_at2 = path
             .extension()

@@ -87,6 +87,17 @@ pub fn parse(text: &str, path: &str, wanted: &[&str]) -> Result<(Table, Vec<Opti
             ),
         ));
     }
+    if let Some(w) = wanted
+        .iter()
+        .find(|w| columns.iter().filter(|c| c == w).count() > 1)
+    {
+        return Err(Error::parse(
+            path,
+            header_line,
+            "header",
+            format!("column '{w}' appears more than once"),
+        ));
+    }
     let index: Vec<Option<usize>> = wanted
         .iter()
         .map(|w| columns.iter().position(|c| c == w))
@@ -98,6 +109,19 @@ pub fn parse(text: &str, path: &str, wanted: &[&str]) -> Result<(Table, Vec<Opti
             continue;
         }
         let fields = split(line, delim);
+        // a trailing delimiter is harmless; a value beyond the header's columns is not
+        if fields.iter().skip(columns.len()).any(|f| !f.is_empty()) {
+            return Err(Error::parse(
+                path,
+                ln,
+                "row",
+                format!(
+                    "{} fields but the header names {} columns",
+                    fields.iter().filter(|f| !f.is_empty()).count(),
+                    columns.len()
+                ),
+            ));
+        }
         let mut vals = Vec::with_capacity(wanted.len());
         for (w, idx) in wanted.iter().zip(&index) {
             let Some(i) = *idx else {
