@@ -117,6 +117,14 @@ pub fn run(a: Args) -> Result<()> {
             a.atol
         );
     }
+    if let Some(h) = &a.history
+        && h.is_dir()
+    {
+        bail!(
+            "--history {}: is a directory; give a file name",
+            h.display()
+        );
+    }
     if !(a.history_dt.is_finite() && a.history_dt >= 1e-6) {
         bail!("--history-dt {}: expected at least 1e-6 s", a.history_dt);
     }

@@ -191,6 +191,10 @@ impl Default for System {
     }
 }
 
+/// The largest array ris accepts (a row of server cabinets is tens long; the cap keeps a
+/// typo from allocating gigabytes).
+pub const MAX_CABINETS: usize = 1000;
+
 impl System {
     /// The paper's system with `n` cabinets.
     pub fn with_cabinets(n: usize) -> Self {
@@ -222,10 +226,10 @@ impl System {
                 ))
             }
         };
-        if self.cabinets < 1 {
+        if !(1..=MAX_CABINETS).contains(&self.cabinets) {
             return Err(Error::invalid(
                 "cabinets",
-                "need at least 1 cabinet (N >= 1)",
+                format!("need 1 to {MAX_CABINETS} cabinets, got {}", self.cabinets),
             ));
         }
         positive("cabinet_mass_kg", self.cabinet_mass_kg)?;
@@ -556,6 +560,11 @@ mod tests {
             s.validate().unwrap_err()
         };
         assert!(bad(&|s| s.cabinets = 0).to_string().contains("cabinets"));
+        assert!(
+            bad(&|s| s.cabinets = 100_000_000)
+                .to_string()
+                .contains("1 to 1000")
+        );
         assert!(bad(&|s| s.ey_m = 0.56).to_string().contains("ey_m"));
         assert!(
             bad(&|s| s.bowl.slope = 0.0)
