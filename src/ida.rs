@@ -123,6 +123,30 @@ struct StudySpec {
     kinks: bool,
     model: String,
     shard: Shard,
+    /// The base system (bowl, damping, masses...) as TOML: a rerun or a shard with other
+    /// physics is a different study.
+    #[serde(default)]
+    system: String,
+    /// A digest of each record's samples (its name alone does not identify it).
+    #[serde(default)]
+    record_digests: Vec<String>,
+}
+
+/// FNV-1a over a record's times and accelerations, as hex.
+fn record_digest(r: &Record) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |v: f64| {
+        for b in v.to_bits().to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for (t, a) in r.time.iter().zip(&r.accel) {
+        eat(*t);
+        eat(a[0]);
+        eat(a[1]);
+    }
+    format!("{h:016x}")
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -179,6 +203,8 @@ fn study(a: RunArgs) -> Result<()> {
         kinks: a.kinks == "on",
         model: format!("{:?}", a.model.unwrap_or_default()).to_lowercase(),
         shard,
+        system: base.to_toml_commented(),
+        record_digests: records.iter().map(record_digest).collect(),
     };
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let spec_path = out.join("study.json");
@@ -190,7 +216,7 @@ fn study(a: RunArgs) -> Result<()> {
         .with_context(|| format!("{} is not a ris study file", spec_path.display()))?;
         if old != spec {
             bail!(
-                "{} holds a different study (grid, records or options differ); use another --out",
+                "{} holds a different study (grid, records, system or options differ); use another --out",
                 out.display()
             );
         }
@@ -266,7 +292,13 @@ fn study(a: RunArgs) -> Result<()> {
     let wall = start.elapsed().as_secs_f64();
     drop(file);
     let (results, _) = store::read(&out.join("results.csv"))?;
-    let (n_lim, n_sum) = write_outputs(&out, &results, !a.no_plots)?;
+    // a shard holds a slice of every performance curve: its table would be wrong, so the
+    // performance outputs wait for `ris ida merge`
+    let (n_lim, n_sum) = if shard.n > 1 {
+        (0, 0)
+    } else {
+        write_outputs(&out, &results, &grid.scales, !a.no_plots)?
+    };
     out!(
         "{}",
         json!({
@@ -297,8 +329,13 @@ fn write_atomic(path: &Path, text: &str) -> Result<()> {
 }
 
 /// Writes performance.csv, performance_summary.csv and the plots for a result set.
-fn write_outputs(out: &Path, results: &[PointResult], plots: bool) -> Result<(usize, usize)> {
-    let lim = limits(results);
+fn write_outputs(
+    out: &Path,
+    results: &[PointResult],
+    scales: &[f64],
+    plots: bool,
+) -> Result<(usize, usize)> {
+    let lim = limits(results, scales);
     let sum = summarise(&lim);
     write_atomic(&out.join("performance.csv"), &limits_csv(&lim))?;
     write_atomic(&out.join("performance_summary.csv"), &summary_csv(&sum))?;
@@ -383,7 +420,7 @@ fn merge(m: MergeArgs) -> Result<()> {
         text.push('\n');
     }
     write_atomic(&m.out.join("results.csv"), &text)?;
-    let (n_lim, n_sum) = write_outputs(&m.out, &merged, true)?;
+    let (n_lim, n_sum) = write_outputs(&m.out, &merged, &first.grid.scales, true)?;
     out!(
         "{}",
         json!({"out": m.out.display().to_string(), "shards": m.dirs.len(), "points": merged.len(), "performance_rows": n_lim, "summary_rows": n_sum})

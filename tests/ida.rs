@@ -132,6 +132,23 @@ fn a_resumed_run_equals_an_uninterrupted_one() {
         .output()
         .unwrap();
     assert!(!other.status.success());
+    // and so is the same grid with other physics (a stiffer bowl)
+    let other = Command::new(env!("CARGO_BIN_EXE_ris"))
+        .args(
+            [
+                args.clone(),
+                vec!["--slope", "0.2", "--out", b.to_str().unwrap()],
+            ]
+            .concat(),
+        )
+        .output()
+        .unwrap();
+    assert!(!other.status.success());
+    assert!(
+        String::from_utf8_lossy(&other.stderr).contains("different study"),
+        "{}",
+        String::from_utf8_lossy(&other.stderr)
+    );
 }
 
 #[test]

@@ -127,9 +127,9 @@ pub fn ida_figure(path: &Path, results: &[PointResult], angle: f64, quantity: &s
                 chart
                     .draw_series(pts.iter().map(|r| {
                         let style = match r.response_type {
-                            ResponseType::I => WHITE.filled(),
-                            ResponseType::II => RGBColor(160, 160, 160).filled(),
-                            ResponseType::III => BLACK.filled(),
+                            Some(ResponseType::II) => RGBColor(160, 160, 160).filled(),
+                            Some(ResponseType::III) => BLACK.filled(),
+                            Some(ResponseType::I) | None => WHITE.filled(),
                         };
                         EmptyElement::at((value(r), r.scale))
                             + Circle::new((0, 0), 3, style)

@@ -207,8 +207,8 @@ pub struct PointResult {
     pub theta_max_rad: f64,
     /// d_max ≥ 2 r_o.
     pub impact: bool,
-    /// I, II or III.
-    pub response_type: ResponseType,
+    /// I, II or III (none when the run failed).
+    pub response_type: Option<ResponseType>,
     /// When d first reached 2 r_o (s).
     pub first_impact_time_s: Option<f64>,
     /// Accepted steps.
@@ -276,7 +276,7 @@ impl ModelVisitor for RunPoint<'_> {
             d_max_m: f64::NAN,
             theta_max_rad: f64::NAN,
             impact: false,
-            response_type: ResponseType::I,
+            response_type: None,
             first_impact_time_s: None,
             steps: 0,
             rejected: 0,
@@ -294,7 +294,7 @@ impl ModelVisitor for RunPoint<'_> {
                     d_max_m: r.peaks.d_max_m,
                     theta_max_rad: r.peaks.theta_max_rad,
                     impact: r.peaks.impact(),
-                    response_type: ResponseType::classify(a, r.peaks.impact(), ACCEL_LIMIT_G),
+                    response_type: Some(ResponseType::classify(a, r.peaks.impact(), ACCEL_LIMIT_G)),
                     first_impact_time_s: r.peaks.first_impact_time_s,
                     steps: r.stats.steps,
                     rejected: r.stats.rejected,

@@ -27,13 +27,19 @@ pub struct Limit {
     /// Whether a non-impacting scale lies above the first impact (the chaotic response near
     /// impact: the curve is not monotonic).
     pub non_monotonic: bool,
+    /// Whether a scale below the first impact has no result or a failed run (the limit is
+    /// then a lower bound).
+    pub incomplete: bool,
 }
 
-/// Limits per record and configuration, sorted.
-pub fn limits(results: &[PointResult]) -> Vec<Limit> {
-    let mut groups: BTreeMap<(String, usize, i64, i64, i64), Vec<&PointResult>> = BTreeMap::new();
+/// The performance curve of every configuration (record, N, e_x, e_y, angle) in the
+/// results: walking up the grid's `scales`, the largest scale below the first impact. A
+/// scale with no result, or whose run failed, ends the walk: the limit is then only known
+/// to be at least the last scale reached, and the row says `incomplete`.
+pub fn limits(results: &[PointResult], scales: &[f64]) -> Vec<Limit> {
     let q = |v: f64| (v * 1e6).round() as i64;
-    for r in results.iter().filter(|r| r.status == "ok") {
+    let mut groups: BTreeMap<(String, usize, i64, i64, i64), Vec<&PointResult>> = BTreeMap::new();
+    for r in results {
         groups
             .entry((
                 r.record.clone(),
@@ -45,17 +51,35 @@ pub fn limits(results: &[PointResult]) -> Vec<Limit> {
             .or_default()
             .push(r);
     }
+    let mut grid: Vec<f64> = scales.to_vec();
+    grid.sort_by(|a, b| a.total_cmp(b));
+    grid.dedup();
     groups
         .into_values()
-        .map(|mut g| {
-            g.sort_by(|a, b| a.scale.total_cmp(&b.scale));
-            let first = g.iter().position(|r| r.impact);
-            let limit_scale = match first {
-                Some(0) => 0.0,
-                Some(i) => g[i - 1].scale,
-                None => g[g.len() - 1].scale,
-            };
-            let non_monotonic = first.is_some_and(|i| g[i..].iter().any(|r| !r.impact));
+        .map(|g| {
+            let at = |s: f64| g.iter().find(|r| q(r.scale) == q(s));
+            let mut limit_scale = 0.0;
+            let mut first_impact_scale = None;
+            let mut incomplete = false;
+            for s in &grid {
+                match at(*s) {
+                    Some(r) if r.status == "ok" => {
+                        if r.impact {
+                            first_impact_scale = Some(r.scale);
+                            break;
+                        }
+                        limit_scale = r.scale;
+                    }
+                    _ => {
+                        incomplete = true;
+                        break;
+                    }
+                }
+            }
+            let non_monotonic = first_impact_scale.is_some_and(|f| {
+                g.iter()
+                    .any(|r| r.status == "ok" && !r.impact && q(r.scale) > q(f))
+            });
             Limit {
                 record: g[0].record.clone(),
                 cabinets: g[0].cabinets,
@@ -63,8 +87,9 @@ pub fn limits(results: &[PointResult]) -> Vec<Limit> {
                 ey_m: g[0].ey_m,
                 angle_deg: g[0].angle_deg,
                 limit_scale,
-                first_impact_scale: first.map(|i| g[i].scale),
+                first_impact_scale,
                 non_monotonic,
+                incomplete,
             }
         })
         .collect()
@@ -91,6 +116,8 @@ pub struct Summary {
     pub p84: f64,
     /// Dispersion β, the standard deviation of ln(limit) over records with a positive limit.
     pub beta: f64,
+    /// Records whose limit is only a lower bound (see [`Limit::incomplete`]).
+    pub incomplete: usize,
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -139,6 +166,7 @@ pub fn summarise(limits: &[Limit]) -> Vec<Summary> {
                 p16: percentile(&v, 0.16),
                 p84: percentile(&v, 0.84),
                 beta,
+                incomplete: g.iter().filter(|l| l.incomplete).count(),
             }
         })
         .collect()
@@ -147,11 +175,11 @@ pub fn summarise(limits: &[Limit]) -> Vec<Summary> {
 /// performance.csv: one row per record and configuration.
 pub fn limits_csv(limits: &[Limit]) -> String {
     let mut s = String::from(
-        "record,cabinets,ex_m,ey_m,angle_deg,limit_scale,first_impact_scale,non_monotonic\n",
+        "record,cabinets,ex_m,ey_m,angle_deg,limit_scale,first_impact_scale,non_monotonic,incomplete\n",
     );
     for l in limits {
         s += &format!(
-            "{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{}\n",
             l.record,
             l.cabinets,
             l.ex_m,
@@ -161,7 +189,8 @@ pub fn limits_csv(limits: &[Limit]) -> String {
             l.first_impact_scale
                 .map(|v| v.to_string())
                 .unwrap_or_default(),
-            l.non_monotonic
+            l.non_monotonic,
+            l.incomplete
         );
     }
     s
@@ -170,12 +199,21 @@ pub fn limits_csv(limits: &[Limit]) -> String {
 /// performance_summary.csv: median and spread over records.
 pub fn summary_csv(s: &[Summary]) -> String {
     let mut out = String::from(
-        "cabinets,ex_m,ey_m,angle_deg,records,median_limit_scale,p16_limit_scale,p84_limit_scale,beta\n",
+        "cabinets,ex_m,ey_m,angle_deg,records,median_limit_scale,p16_limit_scale,p84_limit_scale,beta,incomplete_records\n",
     );
     for r in s {
         out += &format!(
-            "{},{},{},{},{},{},{},{},{:.4}\n",
-            r.cabinets, r.ex_m, r.ey_m, r.angle_deg, r.records, r.median, r.p16, r.p84, r.beta
+            "{},{},{},{},{},{},{},{},{:.4},{}\n",
+            r.cabinets,
+            r.ex_m,
+            r.ey_m,
+            r.angle_deg,
+            r.records,
+            r.median,
+            r.p16,
+            r.p84,
+            r.beta,
+            r.incomplete
         );
     }
     out
@@ -198,7 +236,7 @@ mod tests {
             d_max_m: if impact { 0.2 } else { 0.1 },
             theta_max_rad: 0.0,
             impact,
-            response_type: ResponseType::I,
+            response_type: Some(ResponseType::I),
             first_impact_time_s: None,
             steps: 1,
             rejected: 0,
@@ -218,24 +256,36 @@ mod tests {
             r("a", 0.75, false),
             r("a", 0.8, true),
         ];
-        let l = limits(&res);
+        let grid = [0.6, 0.65, 0.7, 0.75, 0.8];
+        let l = limits(&res, &grid);
         assert_eq!(l.len(), 1);
+        assert!(!l[0].incomplete);
         assert_eq!(l[0].limit_scale, 0.65);
         assert_eq!(l[0].first_impact_scale, Some(0.7));
         assert!(l[0].non_monotonic);
         let res = vec![r("b", 0.6, false), r("b", 0.65, false)];
-        assert_eq!(limits(&res)[0].limit_scale, 0.65);
-        assert_eq!(limits(&res)[0].first_impact_scale, None);
+        assert_eq!(limits(&res, &[0.6, 0.65])[0].limit_scale, 0.65);
+        assert_eq!(limits(&res, &[0.6, 0.65])[0].first_impact_scale, None);
+        // a scale missing from the results (a shard's share) or failed ends the curve
+        let l = limits(&res, &grid)[0].clone();
+        assert_eq!((l.limit_scale, l.incomplete), (0.65, true));
+        let mut res = vec![r("c", 0.6, false), r("c", 0.65, false), r("c", 0.7, true)];
+        res[1].status = "failed: step size underflow".into();
+        let l = limits(&res, &grid)[0].clone();
+        assert_eq!((l.limit_scale, l.incomplete), (0.6, true));
+        assert_eq!(l.first_impact_scale, None);
     }
 
     #[test]
     fn summary_gives_median_and_spread() {
         let mut res = Vec::new();
+        let grid = [0.5, 0.55, 0.7, 0.75, 0.9, 0.95];
         for (rec, lim) in [("a", 0.5), ("b", 0.7), ("c", 0.9)] {
-            res.push(r(rec, lim, false));
-            res.push(r(rec, lim + 0.05, true));
+            for s in grid {
+                res.push(r(rec, s, s > lim + 1e-9));
+            }
         }
-        let s = summarise(&limits(&res));
+        let s = summarise(&limits(&res, &grid));
         assert_eq!(s.len(), 1);
         assert!((s[0].median - 0.7).abs() < 1e-12);
         assert!(s[0].p16 < 0.7 && s[0].p84 > 0.7 && s[0].beta > 0.0);

@@ -28,7 +28,7 @@ pub fn format_row(r: &PointResult) -> String {
         r.d_max_m,
         r.theta_max_rad,
         r.impact,
-        r.response_type.name(),
+        r.response_type.as_ref().map_or("", ResponseType::name),
         opt(r.first_impact_time_s),
         r.steps,
         r.rejected,
@@ -82,15 +82,16 @@ pub fn parse_row(s: &str, path: &str, line: usize) -> Result<PointResult> {
         theta_max_rad: num(8, "theta_max_rad")?,
         impact: f[9] == "true",
         response_type: match f[10] {
-            "I" => ResponseType::I,
-            "II" => ResponseType::II,
-            "III" => ResponseType::III,
+            "I" => Some(ResponseType::I),
+            "II" => Some(ResponseType::II),
+            "III" => Some(ResponseType::III),
+            "" => None,
             o => {
                 return Err(Error::parse(
                     path,
                     line,
                     "response_type",
-                    format!("expected I, II or III, found '{o}'"),
+                    format!("expected I, II, III or nothing (a failed run), found '{o}'"),
                 ));
             }
         },
@@ -257,7 +258,7 @@ mod tests {
             d_max_m: 0.1,
             theta_max_rad: 1e-3,
             impact: false,
-            response_type: ResponseType::I,
+            response_type: Some(ResponseType::I),
             first_impact_time_s: None,
             steps: 10,
             rejected: 1,
