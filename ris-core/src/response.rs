@@ -374,6 +374,13 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
                     p.d_max_m = best.0;
                     p.d_max_time_s = tb;
                     p.d_max_bearing = best.1 + 1;
+                    // a grazing impact that only the refinement sees: locate it too
+                    if p.first_impact_time_s.is_none() && best.0 >= p.impact_limit_m {
+                        let limit = p.impact_limit_m;
+                        let g = self.model.geometry();
+                        let ti = locate_crossing(g, s, lo0, tb, limit, &mut self.buf);
+                        self.peaks.first_impact_time_s = Some(ti);
+                    }
                 }
                 2 if best.0 > p.theta_max_rad => {
                     p.theta_max_rad = best.0;
