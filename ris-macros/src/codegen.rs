@@ -163,14 +163,33 @@ impl Ctx<'_> {
     /// (one array rather than thousands of nested `let` scopes, which overflow LLVM's
     /// debug-info builder).
     fn body(&self, roots: &[Id]) -> (Vec<TokenStream>, Slots) {
-        let order = self.g.topological(roots);
-        let needed: BTreeSet<Id> = order
-            .iter()
-            .copied()
-            .filter(|id| self.dynamic[*id as usize])
-            .collect();
+        let needed = self.needed(roots);
         let mut slots = Slots::new();
         let mut stmts = Vec::new();
+        self.body_into(roots, &needed, &mut slots, &mut stmts);
+        (stmts, slots)
+    }
+
+    /// The state-dependent nodes that computing `roots` needs.
+    fn needed(&self, roots: &[Id]) -> BTreeSet<Id> {
+        self.g
+            .topological(roots)
+            .into_iter()
+            .filter(|id| self.dynamic[*id as usize])
+            .collect()
+    }
+
+    /// Appends to `stmts` the statements computing those of `roots` (and their
+    /// dependencies) not yet in `slots`. Sin/cos and k/dk pairs are fused when `needed`
+    /// (everything the whole function computes) holds both.
+    fn body_into(
+        &self,
+        roots: &[Id],
+        needed: &BTreeSet<Id>,
+        slots: &mut Slots,
+        stmts: &mut Vec<TokenStream>,
+    ) {
+        let order = self.g.topological(roots);
         for id in order {
             if !self.dynamic[id as usize]
                 || self.inputs.contains_key(&id)
@@ -190,7 +209,7 @@ impl Ctx<'_> {
                     } else {
                         (o, id)
                     };
-                    let av = self.value(a, true, &slots);
+                    let av = self.value(a, true, slots);
                     let (ks, kc) = (slots.len(), slots.len() + 1);
                     slots.insert(sn, ks);
                     slots.insert(cs, kc);
@@ -206,7 +225,7 @@ impl Ctx<'_> {
                 ));
                 if let Some(o) = other.filter(|o| needed.contains(o)) {
                     let (kk, dk) = if p == Prim::K { (id, o) } else { (o, id) };
-                    let av = self.value(a, true, &slots);
+                    let av = self.value(a, true, slots);
                     let (s1, s2) = (slots.len(), slots.len() + 1);
                     slots.insert(kk, s1);
                     slots.insert(dk, s2);
@@ -214,12 +233,11 @@ impl Ctx<'_> {
                     continue;
                 }
             }
-            let e = self.expr(id, true, &slots);
+            let e = self.expr(id, true, slots);
             let k = slots.len();
             slots.insert(id, k);
             stmts.push(quote!(t[#k] = #e;));
         }
-        (stmts, slots)
     }
 }
 
@@ -449,67 +467,75 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
         })
         .collect();
 
-    // --- state Jacobian
-    let (jac_lets, jac_slots) = ctx.body(&jac_roots);
-    let jac_work = work_array(&jac_slots);
+    // --- state Jacobian: the rhs part first (for p̈), then column by column, each
+    // column's derivatives computed just before they are solved for and stored, so that
+    // few values stay live across the function
+    let jac_needed = ctx.needed(&jac_roots);
+    let mut jac_slots = Slots::new();
+    let mut jac_lets = Vec::new();
+    ctx.body_into(&rhs_roots, &jac_needed, &mut jac_slots, &mut jac_lets);
     let jac_solve = solve_platform(&jac_slots);
-    let v = |id: Id| ctx.value(id, true, &jac_slots);
     let mut sparsity: Vec<(u16, u16)> = vec![(0, 3), (1, 4), (2, 5)];
     let mut jac_cols = Vec::new();
     for j in 0..ns {
+        let mut roots: Vec<Id> = (0..3).map(|p| d_f[p][j]).collect();
+        roots.extend((0..6).map(|e| d_a[e][j]));
+        roots.extend(d_r.iter().map(|row| row[j]));
+        let mut stmts = Vec::new();
+        ctx.body_into(&roots, &jac_needed, &mut jac_slots, &mut stmts);
+        let v = |id: Id| ctx.value(id, true, &jac_slots);
         let any = (0..3).any(|p| !g.is_zero(d_f[p][j])) || (0..6).any(|e| !g.is_zero(d_a[e][j]));
-        if !any {
-            continue;
-        }
-        // (∂b/∂x_j − ∂A/∂x_j p̈)_p
-        let rows: Vec<TokenStream> = (0..3)
-            .map(|p| {
-                let mut terms = Vec::new();
-                if !g.is_zero(d_f[p][j]) {
-                    terms.push(v(d_f[p][j]));
-                }
-                for l in 0..3 {
-                    let e = upper
-                        .iter()
-                        .position(|(a, b)| (*a, *b) == (p.min(l), p.max(l)))
-                        .unwrap();
-                    if !g.is_zero(d_a[e][j]) {
-                        let da = v(d_a[e][j]);
-                        terms.push(quote!(-(#da * acc[#l])));
+        let mut col = quote!(#(#stmts)*);
+        if any {
+            // (∂b/∂x_j − ∂A/∂x_j p̈)_p
+            let rows: Vec<TokenStream> = (0..3)
+                .map(|p| {
+                    let mut terms = Vec::new();
+                    if !g.is_zero(d_f[p][j]) {
+                        terms.push(v(d_f[p][j]));
                     }
-                }
-                if terms.is_empty() {
-                    quote!(0.0f64)
-                } else {
-                    quote!(#(#terms)+*)
-                }
-            })
-            .collect();
-        let (r0, r1, r2) = (&rows[0], &rows[1], &rows[2]);
-        // column-major offsets, constant at compile time: no bounds checks
-        let (i3, i4, i5) = (3 + j * ns, 4 + j * ns, 5 + j * ns);
-        jac_cols.push(quote! {
-            let col = lu.solve([#r0, #r1, #r2]);
-            js[#i3] = col[0];
-            js[#i4] = col[1];
-            js[#i5] = col[2];
-        });
-        for r in 3..6 {
-            sparsity.push((r as u16, j as u16));
+                    for l in 0..3 {
+                        let e = upper
+                            .iter()
+                            .position(|(a, b)| (*a, *b) == (p.min(l), p.max(l)))
+                            .unwrap();
+                        if !g.is_zero(d_a[e][j]) {
+                            let da = v(d_a[e][j]);
+                            terms.push(quote!(-(#da * acc[#l])));
+                        }
+                    }
+                    if terms.is_empty() {
+                        quote!(0.0f64)
+                    } else {
+                        quote!(#(#terms)+*)
+                    }
+                })
+                .collect();
+            let (r0, r1, r2) = (&rows[0], &rows[1], &rows[2]);
+            // column-major offsets, constant at compile time: no bounds checks
+            let (i3, i4, i5) = (3 + j * ns, 4 + j * ns, 5 + j * ns);
+            col.extend(quote! {
+                let c = lu.solve([#r0, #r1, #r2]);
+                js[#i3] = c[0];
+                js[#i4] = c[1];
+                js[#i5] = c[2];
+            });
+            for r in 3..6 {
+                sparsity.push((r as u16, j as u16));
+            }
         }
-    }
-    let mut rate_jac = Vec::new();
-    for (k, row) in d_r.iter().enumerate() {
-        for j in 0..ns {
+        for (k, row) in d_r.iter().enumerate() {
             if !g.is_zero(row[j]) {
                 let e = v(row[j]);
                 let r = 6 + k;
                 let at = r + j * ns;
-                rate_jac.push(quote!(js[#at] = #e;));
+                col.extend(quote!(js[#at] = #e;));
                 sparsity.push((r as u16, j as u16));
             }
         }
+        jac_cols.push(col);
     }
+    let jac_work = work_array(&jac_slots);
     sparsity.sort_unstable();
     let nnz = sparsity.len();
     let sparsity_tokens: Vec<TokenStream> =
@@ -570,7 +596,7 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
     let sizes = Sizes {
         graph_nodes: g.node_count(),
         rhs_lets: rhs_lets.len(),
-        jacobian_lets: jac_lets.len(),
+        jacobian_lets: jac_slots.len(),
         precomputed: npre,
         jacobian_nonzeros: nnz,
     };
@@ -714,7 +740,6 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 js[1 + 4 * #ns] = 1.0;
                 js[2 + 5 * #ns] = 1.0;
                 #(#jac_cols)*
-                #(#rate_jac)*
             }
 
             /// ∂f/∂p for p in [`Self::PARAM_JACOBIAN_NAMES`] (n × that many).
