@@ -357,7 +357,7 @@ impl System {
             "# ris system description. SI units throughout (m, kg, s); defaults are the paper's.\n\
              # N cabinets stand on N + 1 planks spaced plank_spacing_m apart; each plank carries two\n\
              # bearings bearing_spacing_m apart, so there are 2(N + 1) bearings.\n\
-             cabinets = {}                    # N, number of cabinets (>= 1)\n\
+             cabinets = {}                    # N, number of cabinets (1 to 1000)\n\
              cabinet_mass_kg = {:?}           # m, mass of one cabinet (kg)\n\
              ex_m = {:?}                      # e_x, each cabinet's centre of mass from the centroid of its planks (m), |e_x| <= plank_spacing_m / 2\n\
              ey_m = {:?}                      # e_y (m), |e_y| <= bearing_spacing_m / 2\n\
