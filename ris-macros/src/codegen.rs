@@ -266,11 +266,57 @@ fn power(b: TokenStream, k: i32) -> TokenStream {
     }
 }
 
+/// The upper triangle of the 3×3 mass matrix, in the order of `Derived::mass` entries used.
+const UPPER: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+
+/// One column of the platform rows of a Jacobian: solves A c = ∂b/∂ξ − (∂A/∂ξ) p̈ and stores
+/// c in rows 3..6 of the column-major array `out` from `offset` (compile-time indices).
+fn solve_column(
+    g: &Graph,
+    v: &dyn Fn(Id) -> TokenStream,
+    db: [Id; 3],
+    da: [Id; 6],
+    out: &proc_macro2::Ident,
+    offset: usize,
+) -> TokenStream {
+    let rows: Vec<TokenStream> = (0..3)
+        .map(|p| {
+            let mut terms = Vec::new();
+            if !g.is_zero(db[p]) {
+                terms.push(v(db[p]));
+            }
+            for l in 0..3 {
+                let e = UPPER
+                    .iter()
+                    .position(|(a, b)| (*a, *b) == (p.min(l), p.max(l)))
+                    .expect("upper triangle");
+                if !g.is_zero(da[e]) {
+                    let a = v(da[e]);
+                    terms.push(quote!(-(#a * acc[#l])));
+                }
+            }
+            if terms.is_empty() {
+                quote!(0.0f64)
+            } else {
+                quote!(#(#terms)+*)
+            }
+        })
+        .collect();
+    let (r0, r1, r2) = (&rows[0], &rows[1], &rows[2]);
+    let (i3, i4, i5) = (3 + offset, 4 + offset, 5 + offset);
+    quote! {
+        let c = lu.solve([#r0, #r1, #r2]);
+        #out[#i3] = c[0];
+        #out[#i4] = c[1];
+        #out[#i5] = c[2];
+    }
+}
+
 /// Generates the model type.
 pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
     let n = d.bearings();
     let ns = d.state.len();
-    let upper = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+    let upper = UPPER;
     // derivatives
     let states = d.state.clone();
     let mass_u: Vec<Id> = upper.iter().map(|(a, b)| d.mass[*a][*b]).collect();
@@ -487,39 +533,9 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
         let any = (0..3).any(|p| !g.is_zero(d_f[p][j])) || (0..6).any(|e| !g.is_zero(d_a[e][j]));
         let mut col = quote!(#(#stmts)*);
         if any {
-            // (∂b/∂x_j − ∂A/∂x_j p̈)_p
-            let rows: Vec<TokenStream> = (0..3)
-                .map(|p| {
-                    let mut terms = Vec::new();
-                    if !g.is_zero(d_f[p][j]) {
-                        terms.push(v(d_f[p][j]));
-                    }
-                    for l in 0..3 {
-                        let e = upper
-                            .iter()
-                            .position(|(a, b)| (*a, *b) == (p.min(l), p.max(l)))
-                            .unwrap();
-                        if !g.is_zero(d_a[e][j]) {
-                            let da = v(d_a[e][j]);
-                            terms.push(quote!(-(#da * acc[#l])));
-                        }
-                    }
-                    if terms.is_empty() {
-                        quote!(0.0f64)
-                    } else {
-                        quote!(#(#terms)+*)
-                    }
-                })
-                .collect();
-            let (r0, r1, r2) = (&rows[0], &rows[1], &rows[2]);
-            // column-major offsets, constant at compile time: no bounds checks
-            let (i3, i4, i5) = (3 + j * ns, 4 + j * ns, 5 + j * ns);
-            col.extend(quote! {
-                let c = lu.solve([#r0, #r1, #r2]);
-                js[#i3] = c[0];
-                js[#i4] = c[1];
-                js[#i5] = c[2];
-            });
+            let db = [0, 1, 2].map(|p| d_f[p][j]);
+            let da = [0, 1, 2, 3, 4, 5].map(|e| d_a[e][j]);
+            col.extend(solve_column(g, &v, db, da, &format_ident!("js"), j * ns));
             for r in 3..6 {
                 sparsity.push((r as u16, j as u16));
             }
@@ -549,37 +565,9 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
     let npj = pj_syms.len();
     let mut pj_cols = Vec::new();
     for k in 0..npj {
-        let rows: Vec<TokenStream> = (0..3)
-            .map(|p| {
-                let mut terms = Vec::new();
-                if !g.is_zero(pf[p][k]) {
-                    terms.push(v(pf[p][k]));
-                }
-                for l in 0..3 {
-                    let e = upper
-                        .iter()
-                        .position(|(a, b)| (*a, *b) == (p.min(l), p.max(l)))
-                        .unwrap();
-                    if !g.is_zero(pa[e][k]) {
-                        let da = v(pa[e][k]);
-                        terms.push(quote!(-(#da * acc[#l])));
-                    }
-                }
-                if terms.is_empty() {
-                    quote!(0.0f64)
-                } else {
-                    quote!(#(#terms)+*)
-                }
-            })
-            .collect();
-        let (r0, r1, r2) = (&rows[0], &rows[1], &rows[2]);
-        let (i3, i4, i5) = (3 + k * ns, 4 + k * ns, 5 + k * ns);
-        pj_cols.push(quote! {
-            let col = lu.solve([#r0, #r1, #r2]);
-            os[#i3] = col[0];
-            os[#i4] = col[1];
-            os[#i5] = col[2];
-        });
+        let db = [0, 1, 2].map(|p| pf[p][k]);
+        let da = [0, 1, 2, 3, 4, 5].map(|e| pa[e][k]);
+        pj_cols.push(solve_column(g, &v, db, da, &format_ident!("os"), k * ns));
     }
     let mut pj_names: Vec<String> = ["radius", "slope", "lip_radius", "lip_stiffness"]
         .iter()
