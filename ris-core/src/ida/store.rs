@@ -143,10 +143,78 @@ pub fn read(path: &Path) -> Result<(Vec<PointResult>, bool)> {
     Ok((out, torn))
 }
 
-/// An open results file, shared by worker threads.
+/// An open results file, shared by worker threads. While it is open the directory is
+/// locked (`.ris-lock`), so that two runs cannot append to one study.
 pub struct ResultsFile {
     path: PathBuf,
     file: Mutex<File>,
+    _lock: DirLock,
+}
+
+/// A study directory's lock: a file naming the process and host that hold it, removed
+/// when dropped. A lock left by a process that no longer runs on this host (a killed run)
+/// is taken over.
+struct DirLock {
+    path: PathBuf,
+}
+
+fn host() -> String {
+    std::env::var("HOSTNAME")
+        .ok()
+        .or_else(|| std::fs::read_to_string("/etc/hostname").ok())
+        .map(|h| h.trim().to_string())
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+impl DirLock {
+    fn acquire(dir: &Path) -> Result<Self> {
+        let path = dir.join(".ris-lock");
+        let me = format!("{} {}", std::process::id(), host());
+        let io = |source| Error::Io {
+            path: path.clone(),
+            source,
+        };
+        for _ in 0..2 {
+            match OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut f) => {
+                    f.write_all(me.as_bytes()).map_err(io)?;
+                    return Ok(Self { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let text = std::fs::read_to_string(&path).unwrap_or_default();
+                    let mut it = text.split_whitespace();
+                    let (pid, h) = (it.next().unwrap_or("?"), it.next().unwrap_or("?"));
+                    let gone = h == host()
+                        && Path::new("/proc/self").exists()
+                        && !Path::new(&format!("/proc/{pid}")).exists();
+                    if gone {
+                        std::fs::remove_file(&path).map_err(io)?;
+                        continue;
+                    }
+                    return Err(Error::invalid(
+                        "--out",
+                        format!(
+                            "{} is being written by another ris run (process {pid} on {h}); if none is running, delete {}",
+                            dir.display(),
+                            path.display()
+                        ),
+                    ));
+                }
+                Err(e) => return Err(io(e)),
+            }
+        }
+        Err(Error::invalid(
+            "--out",
+            format!("cannot take the lock {}", path.display()),
+        ))
+    }
+}
+
+impl Drop for DirLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
 }
 
 impl ResultsFile {
@@ -156,6 +224,7 @@ impl ResultsFile {
             path: dir.to_path_buf(),
             source,
         })?;
+        let lock = DirLock::acquire(dir)?;
         let path = dir.join("results.csv");
         let io = |source| Error::Io {
             path: path.clone(),
@@ -188,6 +257,7 @@ impl ResultsFile {
             Self {
                 path,
                 file: Mutex::new(file),
+                _lock: lock,
             },
             existing,
         ))
@@ -298,5 +368,28 @@ mod tests {
         let ok = merge(vec![vec![sample(0.5)], vec![sample(0.55)]]).unwrap();
         assert_eq!(ok.len(), 2);
         assert!(merge(vec![vec![sample(0.5)], vec![sample(0.5)]]).is_err());
+    }
+
+    #[test]
+    fn a_study_directory_has_one_writer() {
+        let dir = std::env::temp_dir().join(format!("ris-lock-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (first, _) = ResultsFile::open(&dir).unwrap();
+        let e = ResultsFile::open(&dir)
+            .err()
+            .expect("second writer refused");
+        assert!(
+            e.to_string().contains("being written by another ris run"),
+            "{e}"
+        );
+        drop(first);
+        let (again, _) = ResultsFile::open(&dir).unwrap();
+        drop(again);
+        // a lock left by a process that is gone (a killed run) is taken over
+        if Path::new("/proc/self").exists() {
+            std::fs::write(dir.join(".ris-lock"), format!("4294967295 {}", host())).unwrap();
+            assert!(ResultsFile::open(&dir).is_ok());
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 }
