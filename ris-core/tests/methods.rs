@@ -119,3 +119,34 @@ fn a_failure_names_the_time_the_method_and_the_bearing_in_the_impact_region() {
         assert!(e.contains("bearing"), "{e}");
     }
 }
+
+#[test]
+fn locating_kinks_makes_dormand_prince_more_accurate_not_less() {
+    // the free response crosses the sphere-cone kink dozens of times; a step whose stages
+    // straddle a kink must not hand its (inaccurate) interior state on
+    let m = Compiled2::new(&System::with_cabinets(2)).unwrap();
+    let pulse = Excitation::new(ris_core::record::TablePulse::default(), 1.0, 90.0);
+    let go = |rtol: f64, kinks: bool| {
+        let opts = SimOptions {
+            tol: Tolerances::new(rtol, rtol * 1e-3),
+            kinks,
+            ..SimOptions::new(20.0)
+        };
+        simulate(&m, &pulse, &opts, &mut ris_core::integrate::NoObserver).unwrap()
+    };
+    let reference = go(1e-11, true).peaks;
+    let err = |r: &SimResult| (r.peaks.d_max_m / reference.d_max_m - 1.0).abs();
+    let (on, off) = (go(1e-6, true), go(1e-6, false));
+    assert!(on.stats.kink_events > 10, "{}", on.stats.kink_events);
+    assert!(
+        err(&on) < 1e-6,
+        "d_max error {:.2e} with kinks located",
+        err(&on)
+    );
+    assert!(
+        err(&on) < 0.1 * err(&off),
+        "{:.2e} vs {:.2e}",
+        err(&on),
+        err(&off)
+    );
+}

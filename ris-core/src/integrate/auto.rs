@@ -158,6 +158,11 @@ impl Stepper for Auto {
         }
     }
 
+    fn redo_at_kinks(&self) -> bool {
+        // as the method that took the step, unless it just handed over
+        self.mode == Mode::Explicit && self.dense_from == Mode::Explicit
+    }
+
     fn kink_crossed(&mut self) {
         match self.mode {
             Mode::Explicit => self.explicit.kink_crossed(),

@@ -328,6 +328,10 @@ impl Stepper for Dopri5 {
         "dopri5"
     }
 
+    fn redo_at_kinks(&self) -> bool {
+        true
+    }
+
     fn begin<P: OdeProblem + ?Sized>(
         &mut self,
         p: &P,

@@ -4,9 +4,11 @@
 //! Kinks: the problem's kink functions g_k(y) change sign where the right-hand side's
 //! derivative jumps (for the RIS, where a ball crosses r = R sin(atan s) or r = r_o). After
 //! each accepted step the driver checks their signs against the last ones; on a change it
-//! locates the earliest root t* on the step's dense output (Illinois), keeps the step only
-//! up to t* (observers see [t₀, t*]) and restarts the method there from the interpolated
-//! state, so that the next step begins on the kink and none continues across it. When a
+//! locates the earliest root t* on the step's dense output (Illinois) and restarts the
+//! method there, so that the next step begins on the kink and none continues across it.
+//! Explicit methods redo the step from t₀ to end exactly on t* (their interpolant is
+//! inaccurate inside a step whose stages straddle the kink); implicit ones keep the step
+//! up to t* on their interpolant (observers see [t₀, t*]). When a
 //! step is rejected and its trial end lies across a kink, the retry is aimed at the
 //! crossing predicted by linear interpolation of g, instead of shrinking blindly. A
 //! function whose root lies at the very start of a step is treated as already crossed (a
@@ -62,6 +64,13 @@ pub trait Stepper {
     /// The right-hand side's derivative jumped at the current point (a kink was crossed):
     /// stale Jacobians and factorisations must go.
     fn kink_crossed(&mut self) {}
+    /// Whether a step that ran across a kink is redone to end on it (true), or kept up to
+    /// the kink on its own interpolant (false). An explicit Runge–Kutta interpolant is
+    /// inaccurate inside a step whose stages straddle a kink (Dormand–Prince's d_max was off
+    /// by 1e-4 relative at rtol 1e-6); collocation and Rosenbrock interpolants are not.
+    fn redo_at_kinks(&self) -> bool {
+        false
+    }
     /// The current time.
     fn t(&self) -> f64;
     /// The current state.
@@ -147,6 +156,7 @@ where
     let mut g_ref: Vec<i8> = vec![0; nk];
     let mut g_buf = vec![0.0; nk];
     let mut y_buf = vec![0.0; n];
+    let mut y_start = vec![0.0; n];
     if nk > 0 {
         p.kinks(t0, y0, &mut g_new);
         for k in 0..nk {
@@ -238,7 +248,37 @@ where
                 } else {
                     None
                 };
-                let (flow, t_reached) = match crossing {
+                let (flow, t_reached, h_next) = match crossing {
+                    Some((tk, crossed)) if tk < t_new && s.redo_at_kinks() => {
+                        // the step's stages ran past the kink: redo it from its start so
+                        // that it ends exactly on the kink
+                        let t_start = t;
+                        y_start.copy_from_slice(s.dense().y_prev());
+                        s.restart_at(p, t_start, &y_start, &mut stats);
+                        stats.steps -= 1;
+                        stats.rejected += 1;
+                        match s.attempt(p, tk - t_start, tk, &mut stats) {
+                            Attempt::Accepted { .. } => {
+                                stats.steps += 1;
+                                let flow = observer.step(s.dense());
+                                y_buf.copy_from_slice(s.y());
+                                flip_crossed(p, tk, &y_buf, &crossed, &mut g_ref, &mut g_new);
+                                g_start.copy_from_slice(&g_new);
+                                stats.kink_events += 1;
+                                s.restart_at(p, tk, &y_buf, &mut stats);
+                                s.kink_crossed();
+                                // the discarded full step measured the solution's scale; the
+                                // redo, often short, would only shrink the next step
+                                (flow, tk, h_next)
+                            }
+                            Attempt::Rejected { h_next } => {
+                                // rare: go on from the step's start with a shorter step
+                                stats.rejected += 1;
+                                h = h_next.min(0.5 * (tk - t_start));
+                                continue;
+                            }
+                        }
+                    }
                     Some((tk, crossed)) if tk < t_new => {
                         // keep the step up to the kink and start again there
                         s.dense().interpolate(tk, &mut y_buf);
@@ -247,23 +287,18 @@ where
                             t: tk,
                             y: &y_buf,
                         });
-                        let before: Vec<i8> = crossed.iter().map(|k| g_ref[*k]).collect();
-                        p.kinks(tk, &y_buf, &mut g_new);
-                        update_signs(&mut g_ref, &g_new);
+                        flip_crossed(p, tk, &y_buf, &crossed, &mut g_ref, &mut g_new);
                         g_start.copy_from_slice(&g_new);
-                        for (k, b) in crossed.iter().zip(before) {
-                            g_ref[*k] = -b;
-                        }
                         stats.kink_events += 1;
                         s.restart_at(p, tk, &y_buf, &mut stats);
                         s.kink_crossed();
-                        (flow, tk)
+                        (flow, tk, h_next)
                     }
                     _ => {
                         let flow = observer.step(s.dense());
                         update_signs(&mut g_ref, &g_new);
                         g_start.copy_from_slice(&g_new);
-                        (flow, t_new)
+                        (flow, t_new, h_next)
                     }
                 };
                 t = t_reached;
@@ -284,6 +319,24 @@ where
         t,
         y: s.y().to_vec(),
     })
+}
+
+/// The signs after a kink at `t`: the crossed functions take the far side even if the
+/// state lies a hair short of their root.
+fn flip_crossed<P: OdeProblem + ?Sized>(
+    p: &P,
+    t: f64,
+    y: &[f64],
+    crossed: &[usize],
+    g_ref: &mut [i8],
+    g_new: &mut [f64],
+) {
+    let before: Vec<i8> = crossed.iter().map(|k| g_ref[*k]).collect();
+    p.kinks(t, y, g_new);
+    update_signs(g_ref, g_new);
+    for (k, b) in crossed.iter().zip(before) {
+        g_ref[*k] = -b;
+    }
 }
 
 fn update_signs(g_ref: &mut [i8], g: &[f64]) {
