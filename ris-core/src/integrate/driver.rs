@@ -265,7 +265,8 @@ where
                                 flip_crossed(p, tk, &y_buf, &crossed, &mut g_ref, &mut g_new);
                                 g_start.copy_from_slice(&g_new);
                                 stats.kink_events += 1;
-                                s.restart_at(p, tk, &y_buf, &mut stats);
+                                // the redone step ends on the kink: no restart needed (f is
+                                // continuous there, only its derivative jumps)
                                 s.kink_crossed();
                                 // the discarded full step measured the solution's scale; the
                                 // redo, often short, would only shrink the next step
