@@ -7,6 +7,41 @@ use std::path::PathBuf;
 
 /// The system without its configuration: a TOML file (optional) and overrides of the bowl
 /// and damping (for studies that vary N and the eccentricity themselves).
+/// Integration tolerances, shared by every command that integrates.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ToleranceArgs {
+    /// Relative tolerance.
+    #[arg(
+        long,
+        value_name = "R",
+        default_value_t = 1e-6,
+        allow_negative_numbers = true
+    )]
+    pub rtol: f64,
+    /// Absolute tolerance (state units: m, rad, m/s, rad/s).
+    #[arg(
+        long,
+        value_name = "A",
+        default_value_t = 1e-9,
+        allow_negative_numbers = true
+    )]
+    pub atol: f64,
+}
+
+impl ToleranceArgs {
+    /// The tolerances; atol must be positive, since runs start from rest, where only atol
+    /// bounds the error.
+    pub fn tolerances(&self) -> Result<ris_core::integrate::Tolerances> {
+        if !(self.atol > 0.0 && self.atol.is_finite()) {
+            anyhow::bail!(
+                "--atol {}: expected a positive number (the run starts from rest, where only atol bounds the error)",
+                self.atol
+            );
+        }
+        Ok(ris_core::integrate::Tolerances::new(self.rtol, self.atol))
+    }
+}
+
 #[derive(clap::Args, Debug, Clone)]
 pub struct BaseSystemArgs {
     /// TOML system description (see `ris system`); flags below override its fields.

@@ -8,7 +8,6 @@ use rayon::prelude::*;
 use ris_core::ida::performance::{limits, limits_csv, summarise, summary_csv};
 use ris_core::ida::store::{self, ResultsFile};
 use ris_core::ida::{Grid, PointResult, Shard, point_key, record_label, run_point};
-use ris_core::integrate::Tolerances;
 use ris_core::model::ModelChoice;
 use ris_core::record::Record;
 use ris_core::{Method, SimOptions};
@@ -76,22 +75,8 @@ struct RunArgs {
     /// Integration method (dopri5, radau5, rodas, auto).
     #[arg(long, default_value = "dopri5")]
     method: Method,
-    /// Relative tolerance.
-    #[arg(
-        long,
-        value_name = "R",
-        default_value_t = 1e-6,
-        allow_negative_numbers = true
-    )]
-    rtol: f64,
-    /// Absolute tolerance.
-    #[arg(
-        long,
-        value_name = "A",
-        default_value_t = 1e-9,
-        allow_negative_numbers = true
-    )]
-    atol: f64,
+    #[command(flatten)]
+    tol: crate::args::ToleranceArgs,
     /// Locate the bowl's kinks: on or off.
     #[arg(long, value_name = "on|off", default_value = "on", value_parser = ["on", "off"])]
     kinks: String,
@@ -177,6 +162,7 @@ fn study(a: RunArgs) -> Result<()> {
         bail!("--out DIR is required")
     };
     let base = a.system.build_unchecked()?;
+    let tol = a.tol.tolerances()?;
     let records = load_records(&a.records)?;
     let labels: Vec<String> = records.iter().map(record_label).collect();
     if labels.iter().collect::<HashSet<_>>().len() != labels.len() {
@@ -198,8 +184,8 @@ fn study(a: RunArgs) -> Result<()> {
         grid: grid.clone(),
         records: labels.clone(),
         method: a.method.name().into(),
-        rtol: a.rtol,
-        atol: a.atol,
+        rtol: a.tol.rtol,
+        atol: a.tol.atol,
         kinks: a.kinks == "on",
         model: format!("{:?}", a.model.unwrap_or_default()).to_lowercase(),
         shard,
@@ -249,7 +235,7 @@ fn study(a: RunArgs) -> Result<()> {
         .count();
     let mut opts = SimOptions::new(0.0);
     opts.method = a.method;
-    opts.tol = Tolerances::new(a.rtol, a.atol);
+    opts.tol = tol;
     opts.kinks = a.kinks == "on";
     let choice = a.model.unwrap_or_default();
     let pool = rayon::ThreadPoolBuilder::new()

@@ -75,18 +75,7 @@ fn main() {
         if output::is_closed_stdout(&e) {
             return;
         }
-        // the chain, outermost first, without repeating a cause its context already quotes
-        let mut msg = String::new();
-        for cause in e.chain() {
-            let c = cause.to_string();
-            if !msg.ends_with(&c) {
-                if !msg.is_empty() {
-                    msg.push_str(": ");
-                }
-                msg.push_str(&c);
-            }
-        }
-        eprintln!("error: {msg}");
+        eprintln!("error: {e:#}");
         std::process::exit(1);
     }
 }

@@ -3,7 +3,7 @@
 use crate::args::{SystemArgs, parse_vector};
 use crate::output::AtomicFile;
 use anyhow::{Context, Result, bail};
-use ris_core::integrate::{NoObserver, Tolerances};
+use ris_core::integrate::NoObserver;
 use ris_core::model::{ModelChoice, ModelVisitor, with_model};
 use ris_core::record::{Excitation, Record, Signal, TablePulse};
 use ris_core::response::HistoryWriter;
@@ -57,22 +57,8 @@ pub struct Args {
     /// Locate the bowl's kinks (where η'' jumps) and end steps on them: on or off.
     #[arg(long, value_name = "on|off", default_value = "on", value_parser = ["on", "off"])]
     kinks: String,
-    /// Relative tolerance.
-    #[arg(
-        long,
-        value_name = "R",
-        default_value_t = 1e-6,
-        allow_negative_numbers = true
-    )]
-    rtol: f64,
-    /// Absolute tolerance (state units: m, rad, m/s, rad/s).
-    #[arg(
-        long,
-        value_name = "A",
-        default_value_t = 1e-9,
-        allow_negative_numbers = true
-    )]
-    atol: f64,
+    #[command(flatten)]
+    tol: crate::args::ToleranceArgs,
     /// How peak accelerations are sampled: dense (from the interpolant's derivative; cheap) or model (the rhs at each sample).
     #[arg(long, default_value = "dense")]
     peaks: ris_core::response::PeakSampling,
@@ -111,12 +97,6 @@ pub fn run(a: Args) -> Result<()> {
     let choice = a.model.unwrap_or_default();
     check_finite("--scale", a.scale)?;
     check_finite("--angle", a.angle)?;
-    if !(a.atol > 0.0 && a.atol.is_finite()) {
-        bail!(
-            "--atol {}: expected a positive number (the run starts from rest, where only atol bounds the error)",
-            a.atol
-        );
-    }
     if let Some(h) = &a.history
         && h.is_dir()
     {
@@ -190,7 +170,7 @@ impl<S: Signal> ModelVisitor for Run<'_, S> {
         } = self;
         let mut opts = SimOptions::new(duration);
         opts.method = a.method;
-        opts.tol = Tolerances::new(a.rtol, a.atol);
+        opts.tol = a.tol.tolerances()?;
         opts.peak_interval = a.peak_dt;
         opts.kinks = a.kinks == "on";
         opts.peak_sampling = a.peaks;
@@ -249,8 +229,8 @@ impl<S: Signal> ModelVisitor for Run<'_, S> {
             "kink_events": result.stats.kink_events,
             "method_switches": result.stats.method_switches,
             "kinks": a.kinks == "on",
-            "rtol": a.rtol,
-            "atol": a.atol,
+            "rtol": a.tol.rtol,
+            "atol": a.tol.atol,
             "peak_sampling": format!(
                 "{} at every step end and every {} s",
                 match a.peaks {

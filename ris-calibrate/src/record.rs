@@ -191,15 +191,6 @@ impl FreeResponseRecord {
             .filter(|(k, _)| has(5 + k))
             .map(|(k, c)| (*c, col(5 + k)))
             .collect();
-        if channels.is_empty() {
-            return Err(ris_core::Error::parse(
-                path,
-                tab.header_line,
-                "header",
-                "no measured channel: expected at least one of ux, uy, theta, ax_g, ay_g",
-            )
-            .into());
-        }
         let mut meta = (None, None, None);
         for (i, line) in text
             .lines()

@@ -7,13 +7,13 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A file could not be read or written.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {reason}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// The operating system's reason.
-        #[source]
-        source: std::io::Error,
+        /// The operating system's reason (part of the message, so not also a `source`,
+        /// which would print it twice in an error chain).
+        reason: std::io::Error,
     },
     /// A file's content is malformed at a known line.
     #[error("{path}:{line}: {field}: {message}")]
@@ -128,7 +128,7 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 pub fn read_text(path: &std::path::Path) -> Result<String> {
     let bytes = std::fs::read(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
-        source,
+        reason: source,
     })?;
     String::from_utf8(bytes).map_err(|e| {
         let good = e.utf8_error().valid_up_to();

@@ -11,7 +11,7 @@ use std::path::Path;
 fn perr<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> Error + '_ {
     move |e| Error::Io {
         path: path.to_path_buf(),
-        source: std::io::Error::other(e.to_string()),
+        reason: std::io::Error::other(e.to_string()),
     }
 }
 

@@ -61,8 +61,16 @@ impl Propagator {
 
 /// max|u| of the oscillator (ω, ζ) under the samples `a` (m/s²) at times `t`.
 pub fn peak_displacement(t: &[f64], a: &[f64], omega: f64, zeta: f64) -> f64 {
-    let mut z = [0.0, 0.0];
     let mut peak: f64 = 0.0;
+    propagate(t, a, omega, zeta, |u| peak = peak.max(u.abs()));
+    peak
+}
+
+/// Steps the oscillator (ω, ζ), at rest at t[0], exactly through the piecewise-linear
+/// samples, handing `f` the displacement at t[1], t[2], … (one propagator per distinct
+/// sample interval).
+fn propagate(t: &[f64], a: &[f64], omega: f64, zeta: f64, mut f: impl FnMut(f64)) {
+    let mut z = [0.0, 0.0];
     let mut cached: Option<(f64, Propagator)> = None;
     for k in 0..t.len().saturating_sub(1) {
         let dt = t[k + 1] - t[k];
@@ -75,9 +83,8 @@ pub fn peak_displacement(t: &[f64], a: &[f64], omega: f64, zeta: f64) -> f64 {
             }
         };
         z = prop.step(z, a[k], (a[k + 1] - a[k]) / dt);
-        peak = peak.max(z[0].abs());
+        f(z[0]);
     }
-    peak
 }
 
 /// The response spectrum of one component (`component` 0 or 1 of the record) at `periods`.
@@ -133,23 +140,9 @@ pub fn rotd50(t: &[f64], a1: &[f64], a2: &[f64], zeta: f64, periods: &[f64]) -> 
 }
 
 fn displacement_history(t: &[f64], a: &[f64], omega: f64, zeta: f64) -> Vec<f64> {
-    let mut z = [0.0, 0.0];
     let mut out = Vec::with_capacity(t.len());
     out.push(0.0);
-    let mut cached: Option<(f64, Propagator)> = None;
-    for k in 0..t.len().saturating_sub(1) {
-        let dt = t[k + 1] - t[k];
-        let prop = match cached {
-            Some((d, p)) if (d - dt).abs() <= 1e-12 * dt => p,
-            _ => {
-                let p = Propagator::new(omega, zeta, dt);
-                cached = Some((dt, p));
-                p
-            }
-        };
-        z = prop.step(z, a[k], (a[k + 1] - a[k]) / dt);
-        out.push(z[0]);
-    }
+    propagate(t, a, omega, zeta, |u| out.push(u));
     out
 }
 

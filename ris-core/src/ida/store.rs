@@ -113,7 +113,7 @@ pub fn parse_row(s: &str, path: &str, line: usize) -> Result<PointResult> {
 pub fn read(path: &Path) -> Result<(Vec<PointResult>, bool)> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
-        source,
+        reason: source,
     })?;
     let name = path.display().to_string();
     let mut lines: Vec<&str> = text.split('\n').collect();
@@ -173,7 +173,7 @@ impl DirLock {
         let me = format!("{} {}", std::process::id(), host());
         let io = |source| Error::Io {
             path: path.clone(),
-            source,
+            reason: source,
         };
         for _ in 0..2 {
             match OpenOptions::new().write(true).create_new(true).open(&path) {
@@ -222,13 +222,13 @@ impl ResultsFile {
     pub fn open(dir: &Path) -> Result<(Self, Vec<PointResult>)> {
         std::fs::create_dir_all(dir).map_err(|source| Error::Io {
             path: dir.to_path_buf(),
-            source,
+            reason: source,
         })?;
         let lock = DirLock::acquire(dir)?;
         let path = dir.join("results.csv");
         let io = |source| Error::Io {
             path: path.clone(),
-            source,
+            reason: source,
         };
         let existing = if path.exists() {
             let (rows, torn) = read(&path)?;
@@ -271,7 +271,7 @@ impl ResultsFile {
             .and_then(|_| f.flush())
             .map_err(|source| Error::Io {
                 path: self.path.clone(),
-                source,
+                reason: source,
             })
     }
 }

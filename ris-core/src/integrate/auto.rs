@@ -7,7 +7,7 @@
 //! method's h·ρ(J) (power iteration on its Jacobian) stays below 2 for 10 steps in a row,
 //! so Dormand–Prince could take the same steps without going unstable, and more cheaply.
 
-use super::driver::{Attempt, DriveParams, Stepper, drive};
+use super::driver::{Attempt, Stepper, drive};
 use super::{
     DenseOutput, Dopri5, Dopri5Settings, ImplicitSettings, Integrator, Observer, OdeProblem,
     Outcome, Rodas4, Stats,
@@ -205,13 +205,8 @@ impl Integrator for Auto {
         t_end: f64,
         observer: &mut O,
     ) -> Result<Outcome> {
-        let s = &self.settings;
-        let params = DriveParams {
-            h_max: s.h_max,
-            max_steps: s.max_steps,
-            kinks: s.kinks,
-        };
-        let tol = s.tol.clone();
+        let params = self.settings.drive_params();
+        let tol = self.settings.tol.clone();
         drive(self, p, t0, y0, t_end, &params, &tol, observer)
     }
 }

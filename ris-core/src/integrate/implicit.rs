@@ -50,6 +50,15 @@ impl ImplicitSettings {
             ..Self::default()
         }
     }
+
+    /// What the shared driver needs from these settings.
+    pub(crate) fn drive_params(&self) -> super::driver::DriveParams {
+        super::driver::DriveParams {
+            h_max: self.h_max,
+            max_steps: self.max_steps,
+            kinks: self.kinks,
+        }
+    }
 }
 
 /// ∂f/∂y at (t, y) into `jac`: the problem's own Jacobian, or forward differences

@@ -9,7 +9,7 @@
 //! dense output is the collocation polynomial. Tolerances are mapped as in RADAU5
 //! (rtol' = 0.1 rtol^{2/3}, atol' = rtol' atol/rtol).
 
-use super::driver::{Attempt, DriveParams, Stepper, drive};
+use super::driver::{Attempt, Stepper, drive};
 use super::implicit::{ImplicitSettings, first_step, jacobian};
 use super::{Atol, DenseOutput, Integrator, Observer, OdeProblem, Outcome, Stats, Tolerances};
 use crate::error::Result;
@@ -289,7 +289,7 @@ impl Stepper for Radau5 {
                 t0,
                 &self.y,
                 &self.f0,
-                &s.tol.clone(),
+                &s.tol,
                 5.0,
                 s.h_max,
                 &mut self.work,
@@ -603,13 +603,8 @@ impl Integrator for Radau5 {
         t_end: f64,
         observer: &mut O,
     ) -> Result<Outcome> {
-        let s = &self.settings;
-        let params = DriveParams {
-            h_max: s.h_max,
-            max_steps: s.max_steps,
-            kinks: s.kinks,
-        };
-        let tol = s.tol.clone();
+        let params = self.settings.drive_params();
+        let tol = self.settings.tol.clone();
         let r = drive(self, p, t0, y0, t_end, &params, &tol, observer);
         match (r, self.failure) {
             (Err(e), Some(why)) => Err(e.with_detail(&format!("last rejection: {why}"))),

@@ -9,7 +9,7 @@
 //! \qquad y_{n+1} = y + \sum_{j=1}^{5} a_{6j} k_j + k_6,$$
 //! with k_6 the error estimate. No Newton iteration, so nothing to fail to converge.
 
-use super::driver::{Attempt, DriveParams, Stepper, drive};
+use super::driver::{Attempt, Stepper, drive};
 use super::implicit::{ImplicitSettings, first_step, jacobian};
 use super::{DenseOutput, Integrator, Observer, OdeProblem, Outcome, Stats, error_norm};
 use crate::error::Result;
@@ -242,7 +242,7 @@ impl Stepper for Rodas4 {
                 t0,
                 &self.y,
                 &self.f0,
-                &s.tol.clone(),
+                &s.tol,
                 4.0,
                 s.h_max,
                 &mut self.work,
@@ -404,13 +404,8 @@ impl Integrator for Rodas4 {
         t_end: f64,
         observer: &mut O,
     ) -> Result<Outcome> {
-        let s = &self.settings;
-        let params = DriveParams {
-            h_max: s.h_max,
-            max_steps: s.max_steps,
-            kinks: s.kinks,
-        };
-        let tol = s.tol.clone();
+        let params = self.settings.drive_params();
+        let tol = self.settings.tol.clone();
         drive(self, p, t0, y0, t_end, &params, &tol, observer)
     }
 }
