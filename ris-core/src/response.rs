@@ -202,6 +202,8 @@ pub struct PeakTracker<'a, M: Model, Gm: GroundMotion> {
     acc: Vec<[f64; 2]>,
     /// times in the current step where a new maximum of (a, d, θ) was sampled
     new_max: [Option<f64>; 3],
+    /// maxima sampled at the end of the last step, whose peak may lie in this one
+    carried: [bool; 3],
     /// The peaks so far.
     pub peaks: Peaks,
 }
@@ -224,6 +226,7 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
             dx: vec![0.0; n],
             buf: vec![0.0; n],
             new_max: [None; 3],
+            carried: [false; 3],
             acc: vec![[0.0; 2]; g.cabinets],
             peaks: Peaks {
                 a_max_m_per_s2: 0.0,
@@ -326,12 +329,18 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
 
     /// Locates the maxima sampled in this step on the dense output (golden-section search
     /// over one sample interval each side, within the step), so that short spikes (an
-    /// impact through a stiff lip lasts about a millisecond) are not under-read.
+    /// impact through a stiff lip lasts about a millisecond) are not under-read. A maximum
+    /// sampled at the step's end is searched for again over the first sample interval of
+    /// the next step, where its peak may lie, unless that step samples a larger value.
     fn refine(&mut self, s: &dyn DenseOutput) {
         for q in 0..3 {
+            if std::mem::take(&mut self.carried[q]) && self.new_max[q].is_none() {
+                self.new_max[q] = Some(s.t_prev());
+            }
             let Some(tc) = self.new_max[q].take() else {
                 continue;
             };
+            self.carried[q] = tc >= s.t();
             let (lo0, hi0) = (
                 (tc - self.interval).max(s.t_prev()),
                 (tc + self.interval).min(s.t()),
@@ -739,6 +748,78 @@ mod tests {
             assert!(
                 (c.amplitude - expect).abs() < 2e-3 * expect,
                 "{c:?} {expect}"
+            );
+        }
+    }
+
+    /// A dense output of θ(t) = A cos(ω (t − t*)) alone, over [t_prev, t].
+    struct Rocking {
+        span: (f64, f64),
+        peak: f64,
+        ends: [Vec<f64>; 2],
+    }
+
+    impl Rocking {
+        const A: f64 = 0.01;
+        const OMEGA: f64 = 30.0;
+        fn new(n: usize, span: (f64, f64), peak: f64) -> Self {
+            let mut ends = [vec![0.0; n], vec![0.0; n]];
+            ends[0][THETA] = Self::theta(span.0, peak);
+            ends[1][THETA] = Self::theta(span.1, peak);
+            Self { span, peak, ends }
+        }
+        fn theta(t: f64, peak: f64) -> f64 {
+            Self::A * (Self::OMEGA * (t - peak)).cos()
+        }
+    }
+
+    impl DenseOutput for Rocking {
+        fn t_prev(&self) -> f64 {
+            self.span.0
+        }
+        fn t(&self) -> f64 {
+            self.span.1
+        }
+        fn y_prev(&self) -> &[f64] {
+            &self.ends[0]
+        }
+        fn y(&self) -> &[f64] {
+            &self.ends[1]
+        }
+        fn interpolate(&self, t: f64, out: &mut [f64]) {
+            out.fill(0.0);
+            out[THETA] = Self::theta(t, self.peak);
+        }
+        fn interpolate_derivative(&self, t: f64, out: &mut [f64]) {
+            out.fill(0.0);
+            out[THETA] = -Self::A * Self::OMEGA * (Self::OMEGA * (t - self.peak)).sin();
+        }
+    }
+
+    #[test]
+    fn a_peak_just_after_a_step_end_is_refined_in_the_next_step() {
+        let m = GenericModel::new(&System::with_cabinets(1)).unwrap();
+        let n = m.n_states();
+        let still = crate::record::Still;
+        // the largest sample is the first step's end (0.2 ms before the peak); the next
+        // step's first grid point is 0.7 ms past it
+        let peak = 0.0103;
+        for split in [0.0101, 0.0103, 0.0105] {
+            let mut tr = PeakTracker::new(&m, &still, 1e-3, PeakSampling::Dense);
+            tr.start(0.0, &Rocking::new(n, (0.0, 0.0), peak).ends[0]);
+            let _ = tr.step(&Rocking::new(n, (0.0, split), peak));
+            let _ = tr.step(&Rocking::new(n, (split, 0.02), peak));
+            let p = &tr.peaks;
+            assert!(
+                (p.theta_max_rad - Rocking::A).abs() < 1e-10,
+                "split {split}: θ_max {} vs {}",
+                p.theta_max_rad,
+                Rocking::A
+            );
+            assert!(
+                (p.theta_max_time_s - peak).abs() < 1e-5,
+                "{}",
+                p.theta_max_time_s
             );
         }
     }

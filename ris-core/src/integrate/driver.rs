@@ -157,6 +157,10 @@ where
     let mut g_buf = vec![0.0; nk];
     let mut y_buf = vec![0.0; n];
     let mut y_start = vec![0.0; n];
+    // kink scratch, sized once so that locating a kink does not allocate
+    let mut roots: Vec<(f64, usize)> = Vec::with_capacity(nk);
+    let mut crossed: Vec<usize> = Vec::with_capacity(nk);
+    let mut before: Vec<i8> = Vec::with_capacity(nk);
     if nk > 0 {
         p.kinks(t0, y0, &mut g_new);
         for k in 0..nk {
@@ -244,12 +248,19 @@ where
                 stats.steps += 1;
                 let crossing = if nk > 0 {
                     p.kinks(t_new, s.y(), &mut g_new);
-                    earliest_crossing(p, s.dense(), &g_ref, &g_start, &g_new, &mut y_buf)
+                    earliest_crossing(
+                        p,
+                        s.dense(),
+                        (&g_ref, &g_start, &g_new),
+                        &mut y_buf,
+                        &mut roots,
+                        &mut crossed,
+                    )
                 } else {
                     None
                 };
                 let (flow, t_reached, h_next) = match crossing {
-                    Some((tk, crossed)) if tk < t_new && s.redo_at_kinks() => {
+                    Some(tk) if tk < t_new && s.redo_at_kinks() => {
                         // the step's stages ran past the kink: redo it from its start so
                         // that it ends exactly on the kink
                         let t_start = t;
@@ -262,7 +273,15 @@ where
                                 stats.steps += 1;
                                 let flow = observer.step(s.dense());
                                 y_buf.copy_from_slice(s.y());
-                                flip_crossed(p, tk, &y_buf, &crossed, &mut g_ref, &mut g_new);
+                                flip_crossed(
+                                    p,
+                                    tk,
+                                    &y_buf,
+                                    &crossed,
+                                    &mut before,
+                                    &mut g_ref,
+                                    &mut g_new,
+                                );
                                 g_start.copy_from_slice(&g_new);
                                 stats.kink_events += 1;
                                 // the redone step ends on the kink: no restart needed (f is
@@ -280,7 +299,7 @@ where
                             }
                         }
                     }
-                    Some((tk, crossed)) if tk < t_new => {
+                    Some(tk) if tk < t_new => {
                         // keep the step up to the kink and start again there
                         s.dense().interpolate(tk, &mut y_buf);
                         let flow = observer.step(&Truncated {
@@ -288,7 +307,7 @@ where
                             t: tk,
                             y: &y_buf,
                         });
-                        flip_crossed(p, tk, &y_buf, &crossed, &mut g_ref, &mut g_new);
+                        flip_crossed(p, tk, &y_buf, &crossed, &mut before, &mut g_ref, &mut g_new);
                         g_start.copy_from_slice(&g_new);
                         stats.kink_events += 1;
                         s.restart_at(p, tk, &y_buf, &mut stats);
@@ -329,13 +348,15 @@ fn flip_crossed<P: OdeProblem + ?Sized>(
     t: f64,
     y: &[f64],
     crossed: &[usize],
+    before: &mut Vec<i8>,
     g_ref: &mut [i8],
     g_new: &mut [f64],
 ) {
-    let before: Vec<i8> = crossed.iter().map(|k| g_ref[*k]).collect();
+    before.clear();
+    before.extend(crossed.iter().map(|k| g_ref[*k]));
     p.kinks(t, y, g_new);
     update_signs(g_ref, g_new);
-    for (k, b) in crossed.iter().zip(before) {
+    for (k, b) in crossed.iter().zip(before.iter()) {
         g_ref[*k] = -b;
     }
 }
@@ -378,21 +399,23 @@ impl DenseOutput for Truncated<'_> {
 }
 
 /// The kink functions crossing zero (against their reference signs) earliest in the step,
-/// and where: `(t*, [k…])` with every function whose root lies within a hair of t*. A root
+/// and where: t*, with every function whose root lies within a hair of t* left in `crossed`
+/// (`roots` is scratch; neither allocates once sized to the number of kinks). A root
 /// at the very start of the step is ignored (the function is treated as already across).
 /// Roots are found by the Illinois method on the dense output, evaluating only the
 /// function concerned, to 1e-10 of the step.
 fn earliest_crossing<P: OdeProblem + ?Sized>(
     p: &P,
     d: &dyn DenseOutput,
-    g_ref: &[i8],
-    g_start: &[f64],
-    g_end: &[f64],
+    (g_ref, g_start, g_end): (&[i8], &[f64], &[f64]),
     y: &mut [f64],
-) -> Option<(f64, Vec<usize>)> {
+    roots: &mut Vec<(f64, usize)>,
+    crossed: &mut Vec<usize>,
+) -> Option<f64> {
     let (a, b) = (d.t_prev(), d.t());
     let tol = 1e-10 * (b - a) + 2.0 * f64::EPSILON * b.abs();
-    let mut roots: Vec<(f64, usize)> = Vec::new();
+    roots.clear();
+    crossed.clear();
     let mut best = b;
     for k in 0..g_ref.len() {
         let s = g_ref[k];
@@ -448,10 +471,6 @@ fn earliest_crossing<P: OdeProblem + ?Sized>(
         return None;
     }
     let near = 1e-8 * (b - a);
-    let ks = roots
-        .iter()
-        .filter(|r| r.0 - best <= near)
-        .map(|r| r.1)
-        .collect();
-    Some((best, ks))
+    crossed.extend(roots.iter().filter(|r| r.0 - best <= near).map(|r| r.1));
+    Some(best)
 }

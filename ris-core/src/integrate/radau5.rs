@@ -183,6 +183,17 @@ impl Radau5 {
         }
     }
 
+    /// A step rejected because Newton failed. As in Hairer's code, the retry keeps the
+    /// Jacobian only if it was computed at this point (a stale one is recomputed), and
+    /// there is no trial end state: `trial_state` then returns the current state, so the
+    /// driver does not aim the retry at a kink the step never reached.
+    fn newton_rejected(&mut self, why: &'static str, h_next: f64) -> Attempt {
+        self.failure = Some(why);
+        self.jac_reusable = self.jac_current;
+        self.y_trial.copy_from_slice(&self.y);
+        Attempt::Rejected { h_next }
+    }
+
     fn rms(&self, v: &[f64]) -> f64 {
         let s: f64 = v
             .iter()
@@ -348,8 +359,7 @@ impl Stepper for Radau5 {
                 .factor(&self.e2);
             self.factored_h = if ok1 && ok2 { h } else { f64::NAN };
             if !(ok1 && ok2) {
-                self.failure = Some("singular Newton matrix");
-                return Attempt::Rejected { h_next: 0.5 * h };
+                return self.newton_rejected("singular Newton matrix", 0.5 * h);
             }
         }
         for i in 0..n {
@@ -385,9 +395,7 @@ impl Stepper for Radau5 {
         let (mut dynold, mut thqold) = (0.0f64, 0.0f64);
         loop {
             if newt >= nit {
-                self.failure = Some("Newton iteration did not converge");
-                self.jac_reusable = false;
-                return Attempt::Rejected { h_next: 0.5 * h };
+                return self.newton_rejected("Newton iteration did not converge", 0.5 * h);
             }
             for (k, c) in [C1, C2, 1.0].iter().enumerate() {
                 for i in 0..n {
@@ -398,9 +406,7 @@ impl Stepper for Radau5 {
             }
             stats.rhs_evals += 3;
             if !self.z.iter().all(|z| z.iter().all(|v| v.is_finite())) {
-                self.failure = Some("non-finite stage values");
-                self.jac_reusable = false;
-                return Attempt::Rejected { h_next: 0.5 * h };
+                return self.newton_rejected("non-finite stage values", 0.5 * h);
             }
             self.solve_newton(h, stats);
             newt += 1;
@@ -427,16 +433,14 @@ impl Stepper for Radau5 {
                     let dyth =
                         self.faccon * dyno * self.theta.powi((nit - 1 - newt) as i32) / self.fnewt;
                     if dyth >= 1.0 && !fixed {
-                        // converging too slowly for this step size: shrink it, keep J
+                        // converging too slowly for this step size: shrink it
                         let qnewt = dyth.clamp(1e-4, 20.0);
                         let hhfac = 0.8 * qnewt.powf(-1.0 / (4.0 + nit as f64 - 1.0 - newt as f64));
-                        self.failure = Some("Newton iteration converging too slowly");
-                        return Attempt::Rejected { h_next: hhfac * h };
+                        let why = "Newton iteration converging too slowly";
+                        return self.newton_rejected(why, hhfac * h);
                     }
                 } else {
-                    self.failure = Some("Newton iteration diverged");
-                    self.jac_reusable = false;
-                    return Attempt::Rejected { h_next: 0.5 * h };
+                    return self.newton_rejected("Newton iteration diverged", 0.5 * h);
                 }
             }
             dynold = dyno.max(f64::EPSILON);
@@ -610,5 +614,39 @@ impl Integrator for Radau5 {
             (Err(e), Some(why)) => Err(e.with_detail(&format!("last rejection: {why}"))),
             (r, _) => r,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::driver::Stepper;
+
+    /// y' = −k y³: a step far beyond the solution's time scale defeats simplified Newton
+    /// with the Jacobian of the start point.
+    struct Cubic;
+    impl OdeProblem for Cubic {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = -1e4 * y[0].powi(3);
+            dy[1] = -y[1];
+        }
+    }
+
+    #[test]
+    fn a_newton_failure_leaves_no_stale_trial_state() {
+        let mut r = Radau5::new(ImplicitSettings::with_tol(Tolerances::new(1e-6, 1e-9)));
+        let mut stats = Stats::default();
+        let y0 = [1.0, 1.0];
+        r.begin(&Cubic, 0.0, &y0, &mut stats);
+        let a = r.attempt(&Cubic, 50.0, 50.0, &mut stats);
+        assert!(matches!(a, Attempt::Rejected { .. }));
+        let why = r.failure.expect("a reason");
+        assert!(why.contains("Newton"), "{why}");
+        // the Jacobian was computed at this point: the retry keeps it
+        assert!(r.jac_reusable);
+        assert_eq!(r.trial_state(), &y0);
     }
 }
