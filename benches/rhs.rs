@@ -5,9 +5,12 @@
 //! `ris_core::model::representative_states` (spread over the spherical centre, the cone and
 //! the lip, moving and rotated), so the time criterion reports per iteration is the time of
 //! 96 calls; the throughput (`Throughput::Elements(96)`) is calls per second. The generic
-//! Jacobian is by dual numbers, one column per pass (the reference, not the fast path).
+//! Jacobian is by dual numbers, one column per pass (the reference, not the fast path);
+//! `compiled-portable` is the compiled Jacobian without AVX2 (what `compiled` runs on CPUs
+//! without it).
 //!
-//! Groups `rhs/N=<N>` and `jacobian/N=<N>`, functions `compiled` and `generic`:
+//! Groups `rhs/N=<N>` and `jacobian/N=<N>`, functions `compiled`, `generic` (and for the
+//! Jacobian `compiled-portable`):
 //!
 //! ```sh
 //! cargo bench --bench rhs
@@ -79,8 +82,14 @@ fn bench_jacobian<M: Model>(
     });
 }
 
-/// Both quantities for one N, compiled model `compiled` against the generic one.
-fn bench_n<M: Model>(c: &mut Criterion, sys: &System, compiled: &M) {
+/// Both quantities for one N, compiled model `compiled` against the generic one; the
+/// Jacobian also by `portable`, the compiled code without AVX2 (what CPUs without it run).
+fn bench_n<M: Model>(
+    c: &mut Criterion,
+    sys: &System,
+    compiled: &M,
+    portable: impl Fn(&[f64], &mut [f64]),
+) {
     let n = sys.cabinets;
     let generic = GenericModel::new(sys).expect("the default system is valid");
     let geom = Geometry::new(sys).expect("the default system is valid");
@@ -96,6 +105,15 @@ fn bench_n<M: Model>(c: &mut Criterion, sys: &System, compiled: &M) {
     let mut g = c.benchmark_group(format!("jacobian/N={n}"));
     configure(&mut g);
     bench_jacobian(&mut g, "compiled", compiled, &states);
+    let mut js = vec![0.0; compiled.n_states().pow(2)];
+    g.bench_function("compiled-portable", |b| {
+        b.iter(|| {
+            for x in &states {
+                portable(black_box(x), &mut js);
+                black_box(&js);
+            }
+        })
+    });
     bench_jacobian(&mut g, "generic", &generic, &states);
     g.finish();
 }
@@ -103,10 +121,19 @@ fn bench_n<M: Model>(c: &mut Criterion, sys: &System, compiled: &M) {
 fn models(c: &mut Criterion) {
     let sys = |n| System::with_cabinets(n);
     let valid = "the default system is valid";
-    bench_n(c, &sys(1), &Compiled1::new(&sys(1)).expect(valid));
-    bench_n(c, &sys(2), &Compiled2::new(&sys(2)).expect(valid));
-    bench_n(c, &sys(4), &Compiled4::new(&sys(4)).expect(valid));
-    bench_n(c, &sys(8), &Compiled8::new(&sys(8)).expect(valid));
+    macro_rules! bench {
+        ($model:ty, $n:expr) => {{
+            let m = <$model>::new(&sys($n)).expect(valid);
+            let p = |x: &[f64], js: &mut [f64]| {
+                m.jacobian_portable(x.try_into().unwrap(), AG, js.try_into().unwrap())
+            };
+            bench_n(c, &sys($n), &m, p);
+        }};
+    }
+    bench!(Compiled1, 1);
+    bench!(Compiled2, 2);
+    bench!(Compiled4, 4);
+    bench!(Compiled8, 8);
 }
 
 criterion_group!(benches, models);

@@ -29,7 +29,8 @@ pub enum Command {
 ///
 /// Prints nanoseconds per call (`compiled_rhs_ns`, `generic_rhs_ns`, `compiled_jacobian_ns`,
 /// `generic_jacobian_ns`; the generic Jacobian is by dual numbers, one column per pass) and
-/// their ratios. States are spread over the spherical centre, the cone and the lip.
+/// their ratios, and `compiled_jacobian_code`: `avx2` where the CPU runs the compiled
+/// Jacobians' AVX2 copy, else `portable`. States are spread over the spherical centre, the cone and the lip.
 ///
 /// Also `bowl_kernel_floor_ns`: the time of only the bowl gradients every exact rhs must
 /// evaluate (k(ρ) = η'(r)/r at the 2n ball–bowl contacts, each a square root and a
@@ -135,6 +136,15 @@ fn kernel_floor(geom: &ris_core::Geometry, states: &[Vec<f64>], seconds: f64) ->
     })
 }
 
+/// Which copy of the compiled Jacobians this CPU runs.
+fn jacobian_code() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return "avx2";
+    }
+    "portable"
+}
+
 fn rhs(a: RhsArgs) -> Result<()> {
     let sys = a.system.build()?;
     let geom = ris_core::Geometry::new(&sys)?;
@@ -162,6 +172,7 @@ fn rhs(a: RhsArgs) -> Result<()> {
         "jacobian_speedup": c_jac.map(|c| g_jac / c),
         "compiled_jacobian_in_rhs_calls": c_jac.zip(c_rhs).map(|(j, r)| j / r),
         "generic_jacobian": "dual numbers, one column per pass",
+        "compiled_jacobian_code": jacobian_code(),
         "bowl_kernel_floor_ns": floor,
         "rhs_speedup_bound": g_rhs / floor,
         "states": states.len(),

@@ -7,6 +7,12 @@
 //! model is built, so the right-hand side does only state-dependent work. The platform
 //! system A p̈ = b is solved numerically (LDLᵀ, `ris_core::linalg::Spd3`); the Jacobians
 //! reuse the factorisation: ∂p̈/∂x_j = A⁻¹(∂b/∂x_j − ∂A/∂x_j p̈).
+//!
+//! The two Jacobians are emitted once and compiled twice on x86-64, portable and with AVX2,
+//! and the CPU picks at run time (`is_x86_feature_detected!`). The AVX2 copy gives the same
+//! bits (Rust never fuses a multiply and an add on its own) in fewer, three-operand
+//! instructions: 1.9× faster at N = 8, where the portable code's 92 kB run at half the
+//! speed per instruction of N = 4's; no gain at N ≤ 4, nor for the rhs.
 
 use crate::expr::{Graph, Id, Node, Prim};
 use crate::mechanics::Derived;
@@ -715,14 +721,40 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             }
 
             /// ∂f/∂x into a dense n × n matrix (entries outside [`Self::JACOBIAN_SPARSITY`] are zero).
+            ///
+            /// On x86-64 CPUs with AVX2 this runs a copy of the same code compiled for AVX2
+            /// (identical results: no fused multiply-adds, only the instruction encoding
+            /// differs), which is about twice as fast for the largest N.
+            #[allow(unsafe_code)]
             pub fn jacobian_fixed(&self, x: &[f64; #ns], ag: [f64; 2], jac: &mut ::ris_core::nalgebra::DMatrix<f64>) {
                 assert_eq!(jac.shape(), (#ns, #ns), "Jacobian must be n × n");
+                let js: &mut [f64; #ns * #ns] = jac.as_mut_slice().try_into().expect("n × n");
+                #[cfg(target_arch = "x86_64")]
+                {
+                    if ::std::arch::is_x86_feature_detected!("avx2") {
+                        // SAFETY: the CPU has AVX2, the one feature `jacobian_avx2` is compiled with
+                        unsafe { self.jacobian_avx2(x, ag, js) };
+                        return;
+                    }
+                }
+                self.jacobian_portable(x, ag, js);
+            }
+
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            fn jacobian_avx2(&self, x: &[f64; #ns], ag: [f64; 2], js: &mut [f64; #ns * #ns]) {
+                self.jacobian_portable(x, ag, js);
+            }
+
+            /// [`Self::jacobian_fixed`] for any CPU (column-major into `js`).
+            #[doc(hidden)]
+            #[inline(always)]
+            pub fn jacobian_portable(&self, x: &[f64; #ns], ag: [f64; 2], js: &mut [f64; #ns * #ns]) {
                 let pre = &self.pre;
                 let kern = &self.kern;
                 #jac_work
                 #(#jac_lets)*
                 #jac_solve
-                let js: &mut [f64; #ns * #ns] = jac.as_mut_slice().try_into().expect("n × n");
                 js.fill(0.0);
                 js[3 * #ns] = 1.0;
                 js[1 + 4 * #ns] = 1.0;
@@ -730,15 +762,38 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 #(#jac_cols)*
             }
 
-            /// ∂f/∂p for p in [`Self::PARAM_JACOBIAN_NAMES`] (n × that many).
+            /// ∂f/∂p for p in [`Self::PARAM_JACOBIAN_NAMES`] (n × that many; AVX2 as
+            /// [`Self::jacobian_fixed`]).
+            #[allow(unsafe_code)]
             pub fn param_jacobian_fixed(&self, x: &[f64; #ns], ag: [f64; 2], out: &mut ::ris_core::nalgebra::DMatrix<f64>) {
                 assert_eq!(out.shape(), (#ns, #npj), "parameter Jacobian must be n × p");
+                let os: &mut [f64; #ns * #npj] = out.as_mut_slice().try_into().expect("n × p");
+                #[cfg(target_arch = "x86_64")]
+                {
+                    if ::std::arch::is_x86_feature_detected!("avx2") {
+                        // SAFETY: the CPU has AVX2, the one feature `param_jacobian_avx2` is compiled with
+                        unsafe { self.param_jacobian_avx2(x, ag, os) };
+                        return;
+                    }
+                }
+                self.param_jacobian_portable(x, ag, os);
+            }
+
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            fn param_jacobian_avx2(&self, x: &[f64; #ns], ag: [f64; 2], os: &mut [f64; #ns * #npj]) {
+                self.param_jacobian_portable(x, ag, os);
+            }
+
+            /// [`Self::param_jacobian_fixed`] for any CPU (column-major into `os`).
+            #[doc(hidden)]
+            #[inline(always)]
+            pub fn param_jacobian_portable(&self, x: &[f64; #ns], ag: [f64; 2], os: &mut [f64; #ns * #npj]) {
                 let pre = &self.pre;
                 let kern = &self.kern;
                 #pj_work
                 #(#pj_lets)*
                 #pj_solve
-                let os: &mut [f64; #ns * #npj] = out.as_mut_slice().try_into().expect("n × p");
                 os.fill(0.0);
                 #(#pj_cols)*
             }

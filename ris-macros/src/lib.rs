@@ -17,6 +17,10 @@
 //! The work happens in ordinary modules: [`expr`] (the expression graph: build,
 //! differentiate, simplify), `mechanics` (T, V, the rolling constraint, Lagrange's
 //! equations, elimination of the multipliers) and `codegen` (the model type).
+//!
+//! On x86-64 the Jacobians are also compiled for AVX2 and chosen at run time; that call is
+//! the generated code's one `unsafe` (under `#[allow(unsafe_code)]`), so a crate using the
+//! macro may deny `unsafe_code` but not forbid it.
 
 mod codegen;
 pub(crate) mod expr;

@@ -24,3 +24,43 @@ ris_macros::ris_model! {
     pub struct Compiled8;
     cabinets = 8;
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::representative_states;
+    use crate::{Model, System};
+    use nalgebra::DMatrix;
+
+    /// The Jacobians `jacobian_fixed` returns (the AVX2 copy where the CPU has it) are
+    /// bit for bit those of the portable code.
+    macro_rules! same_bits {
+        ($model:ty, $n:expr) => {{
+            let m = <$model>::new(&System::with_cabinets($n)).unwrap();
+            let ns = m.n_states();
+            let np = <$model>::PARAM_JACOBIAN_NAMES.len();
+            let (mut jac, mut pj) = (DMatrix::zeros(ns, ns), DMatrix::zeros(ns, np));
+            let mut js = vec![0.0; ns * ns];
+            let mut ps = vec![0.0; ns * np];
+            for x in representative_states(m.geometry(), 200, 7) {
+                let x = x.as_slice().try_into().unwrap();
+                m.jacobian_fixed(x, [0.7, -0.4], &mut jac);
+                m.jacobian_portable(x, [0.7, -0.4], js.as_mut_slice().try_into().unwrap());
+                m.param_jacobian_fixed(x, [0.7, -0.4], &mut pj);
+                m.param_jacobian_portable(x, [0.7, -0.4], ps.as_mut_slice().try_into().unwrap());
+                for (a, b) in jac.as_slice().iter().zip(&js) {
+                    assert_eq!(a.to_bits(), b.to_bits(), "N = {}", $n);
+                }
+                for (a, b) in pj.as_slice().iter().zip(&ps) {
+                    assert_eq!(a.to_bits(), b.to_bits(), "N = {}", $n);
+                }
+            }
+        }};
+    }
+
+    #[test]
+    fn the_avx2_jacobians_equal_the_portable_ones_bit_for_bit() {
+        same_bits!(Compiled1, 1);
+        same_bits!(Compiled8, 8);
+    }
+}
