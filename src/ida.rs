@@ -80,6 +80,10 @@ struct RunArgs {
     /// Locate the bowl's kinks: on or off.
     #[arg(long, value_name = "on|off", default_value = "on", value_parser = ["on", "off"])]
     kinks: String,
+    /// Step budget per run (accepted and rejected steps); a run beyond it fails, is recorded
+    /// with its reason, and is not retried by a rerun.
+    #[arg(long, value_name = "N", default_value_t = 10_000_000)]
+    max_steps: usize,
     /// Which model: compiled (N = 1, 2, 4, 8) or generic. Default: compiled where available.
     #[arg(long, value_name = "KIND")]
     model: Option<ModelChoice>,
@@ -237,6 +241,7 @@ fn study(a: RunArgs) -> Result<()> {
     opts.method = a.method;
     opts.tol = tol;
     opts.kinks = a.kinks == "on";
+    opts.max_steps = a.max_steps;
     let choice = a.model.unwrap_or_default();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.unwrap_or(0))
@@ -285,6 +290,7 @@ fn study(a: RunArgs) -> Result<()> {
     } else {
         write_outputs(&out, &results, &grid.scales, !a.no_plots)?
     };
+    let failed = failures.load(std::sync::atomic::Ordering::Relaxed);
     out!(
         "{}",
         json!({
@@ -292,7 +298,7 @@ fn study(a: RunArgs) -> Result<()> {
             "points_in_shard": mine,
             "points_run": todo.len(),
             "points_resumed": mine - todo.len(),
-            "failed": failures.load(std::sync::atomic::Ordering::Relaxed),
+            "failed": failed,
             "wall_s": wall,
             "ms_per_point": if todo.is_empty() { 0.0 } else { 1e3 * wall / todo.len() as f64 },
             "threads": pool.current_num_threads(),
@@ -302,6 +308,14 @@ fn study(a: RunArgs) -> Result<()> {
             "summary_rows": n_sum,
         })
     );
+    // everything is written; the exit status tells a batch system that not all runs succeeded
+    if failed > 0 {
+        bail!(
+            "{failed} of {} runs failed (each row's status in {} says why; the performance curves end, marked incomplete, at them)",
+            todo.len(),
+            out.join("results.csv").display()
+        );
+    }
     Ok(())
 }
 

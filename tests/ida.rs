@@ -186,6 +186,42 @@ fn without_eccentricity_there_is_no_rotation_before_impact() {
 }
 
 #[test]
+fn failed_runs_are_recorded_and_make_the_exit_status_fail() {
+    let d = tmp("fail");
+    let args = [
+        "ida",
+        "--cabinets",
+        "1",
+        "--ey",
+        "0",
+        "--angles",
+        "0",
+        "--scales",
+        "0.5,0.6",
+        "--max-steps",
+        "40",
+        "--no-plots",
+        "--out",
+        d.to_str().unwrap(),
+    ];
+    let out = Command::new(env!("CARGO_BIN_EXE_ris"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(!out.status.success(), "2 failed runs, yet exit status 0");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("2 of 2 runs failed"), "{stderr}");
+    // the summary line is still printed, and the rows are written with their reason
+    assert!(String::from_utf8_lossy(&out.stdout).contains("\"failed\":2"));
+    let text = std::fs::read_to_string(d.join("results.csv")).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert_eq!(rows.len(), 2);
+    for r in rows {
+        assert!(r.contains("40 steps"), "{r}");
+    }
+}
+
+#[test]
 fn the_committed_surrogate_is_what_its_command_makes() {
     let dir = tmp("synth");
     std::fs::create_dir_all(&dir).unwrap();
