@@ -318,6 +318,58 @@ fn solve_column(
     }
 }
 
+/// `{base}_fixed` (into an n × cols matrix), which runs `{base}_portable` (the column-major
+/// `body`, writing `js` for the state Jacobian and `os` otherwise) or, where the CPU has
+/// AVX2, the same code compiled for it: the same bits in fewer instructions (the
+/// three-operand forms need no register copies), since Rust never fuses multiply-adds.
+fn dispatched(
+    base: &str,
+    doc: &str,
+    (ns, cols): (usize, usize),
+    shape_msg: &str,
+    body: TokenStream,
+) -> TokenStream {
+    let fixed = format_ident!("{base}_fixed");
+    let avx2 = format_ident!("{base}_avx2");
+    let portable = format_ident!("{base}_portable");
+    let out = format_ident!("{}", if base == "jacobian" { "js" } else { "os" });
+    let portable_doc = format!("[`Self::{fixed}`] for any CPU (column-major into `{out}`).");
+    quote! {
+        #[doc = #doc]
+        ///
+        /// On x86-64 CPUs with AVX2 this runs a copy of the same code compiled for AVX2
+        /// (identical results: no fused multiply-adds, only the instruction encoding
+        /// differs), which is about twice as fast for the largest N.
+        #[allow(unsafe_code)]
+        pub fn #fixed(&self, x: &[f64; #ns], ag: [f64; 2], m: &mut ::ris_core::nalgebra::DMatrix<f64>) {
+            assert_eq!(m.shape(), (#ns, #cols), #shape_msg);
+            let #out: &mut [f64; #ns * #cols] = m.as_mut_slice().try_into().expect(#shape_msg);
+            #[cfg(target_arch = "x86_64")]
+            {
+                if ::std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU has AVX2, the one feature the callee is compiled with
+                    unsafe { self.#avx2(x, ag, #out) };
+                    return;
+                }
+            }
+            self.#portable(x, ag, #out);
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn #avx2(&self, x: &[f64; #ns], ag: [f64; 2], #out: &mut [f64; #ns * #cols]) {
+            self.#portable(x, ag, #out);
+        }
+
+        #[doc = #portable_doc]
+        #[doc(hidden)]
+        #[inline(always)]
+        pub fn #portable(&self, x: &[f64; #ns], ag: [f64; 2], #out: &mut [f64; #ns * #cols]) {
+            #body
+        }
+    }
+}
+
 /// Generates the model type.
 pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
     let n = d.bearings();
@@ -639,6 +691,39 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
     } else {
         "compiled"
     };
+    let jac_fns = dispatched(
+        "jacobian",
+        "∂f/∂x into a dense n × n matrix (entries outside [`Self::JACOBIAN_SPARSITY`] are zero).",
+        (ns, ns),
+        "Jacobian must be n × n",
+        quote! {
+            let pre = &self.pre;
+            let kern = &self.kern;
+            #jac_work
+            #(#jac_lets)*
+            #jac_solve
+            js.fill(0.0);
+            js[3 * #ns] = 1.0;
+            js[1 + 4 * #ns] = 1.0;
+            js[2 + 5 * #ns] = 1.0;
+            #(#jac_cols)*
+        },
+    );
+    let pj_fns = dispatched(
+        "param_jacobian",
+        "∂f/∂p for p in [`Self::PARAM_JACOBIAN_NAMES`] (n × that many).",
+        (ns, npj),
+        "parameter Jacobian must be n × p",
+        quote! {
+            let pre = &self.pre;
+            let kern = &self.kern;
+            #pj_work
+            #(#pj_lets)*
+            #pj_solve
+            os.fill(0.0);
+            #(#pj_cols)*
+        },
+    );
     let tokens = quote! {
         #(#attrs)*
         #[doc = #doc]
@@ -720,83 +805,9 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 #(#rate_stores)*
             }
 
-            /// ∂f/∂x into a dense n × n matrix (entries outside [`Self::JACOBIAN_SPARSITY`] are zero).
-            ///
-            /// On x86-64 CPUs with AVX2 this runs a copy of the same code compiled for AVX2
-            /// (identical results: no fused multiply-adds, only the instruction encoding
-            /// differs), which is about twice as fast for the largest N.
-            #[allow(unsafe_code)]
-            pub fn jacobian_fixed(&self, x: &[f64; #ns], ag: [f64; 2], jac: &mut ::ris_core::nalgebra::DMatrix<f64>) {
-                assert_eq!(jac.shape(), (#ns, #ns), "Jacobian must be n × n");
-                let js: &mut [f64; #ns * #ns] = jac.as_mut_slice().try_into().expect("n × n");
-                #[cfg(target_arch = "x86_64")]
-                {
-                    if ::std::arch::is_x86_feature_detected!("avx2") {
-                        // SAFETY: the CPU has AVX2, the one feature `jacobian_avx2` is compiled with
-                        unsafe { self.jacobian_avx2(x, ag, js) };
-                        return;
-                    }
-                }
-                self.jacobian_portable(x, ag, js);
-            }
+            #jac_fns
 
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2")]
-            fn jacobian_avx2(&self, x: &[f64; #ns], ag: [f64; 2], js: &mut [f64; #ns * #ns]) {
-                self.jacobian_portable(x, ag, js);
-            }
-
-            /// [`Self::jacobian_fixed`] for any CPU (column-major into `js`).
-            #[doc(hidden)]
-            #[inline(always)]
-            pub fn jacobian_portable(&self, x: &[f64; #ns], ag: [f64; 2], js: &mut [f64; #ns * #ns]) {
-                let pre = &self.pre;
-                let kern = &self.kern;
-                #jac_work
-                #(#jac_lets)*
-                #jac_solve
-                js.fill(0.0);
-                js[3 * #ns] = 1.0;
-                js[1 + 4 * #ns] = 1.0;
-                js[2 + 5 * #ns] = 1.0;
-                #(#jac_cols)*
-            }
-
-            /// ∂f/∂p for p in [`Self::PARAM_JACOBIAN_NAMES`] (n × that many; AVX2 as
-            /// [`Self::jacobian_fixed`]).
-            #[allow(unsafe_code)]
-            pub fn param_jacobian_fixed(&self, x: &[f64; #ns], ag: [f64; 2], out: &mut ::ris_core::nalgebra::DMatrix<f64>) {
-                assert_eq!(out.shape(), (#ns, #npj), "parameter Jacobian must be n × p");
-                let os: &mut [f64; #ns * #npj] = out.as_mut_slice().try_into().expect("n × p");
-                #[cfg(target_arch = "x86_64")]
-                {
-                    if ::std::arch::is_x86_feature_detected!("avx2") {
-                        // SAFETY: the CPU has AVX2, the one feature `param_jacobian_avx2` is compiled with
-                        unsafe { self.param_jacobian_avx2(x, ag, os) };
-                        return;
-                    }
-                }
-                self.param_jacobian_portable(x, ag, os);
-            }
-
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2")]
-            fn param_jacobian_avx2(&self, x: &[f64; #ns], ag: [f64; 2], os: &mut [f64; #ns * #npj]) {
-                self.param_jacobian_portable(x, ag, os);
-            }
-
-            /// [`Self::param_jacobian_fixed`] for any CPU (column-major into `os`).
-            #[doc(hidden)]
-            #[inline(always)]
-            pub fn param_jacobian_portable(&self, x: &[f64; #ns], ag: [f64; 2], os: &mut [f64; #ns * #npj]) {
-                let pre = &self.pre;
-                let kern = &self.kern;
-                #pj_work
-                #(#pj_lets)*
-                #pj_solve
-                os.fill(0.0);
-                #(#pj_cols)*
-            }
+            #pj_fns
 
             /// [kinetic, potential] energy relative to the floor (J), from the derived T and V.
             pub fn energy_fixed(&self, x: &[f64; #ns]) -> [f64; 2] {
