@@ -39,7 +39,12 @@ pub fn max_bearing_displacement(g: &Geometry, x: &[f64]) -> (f64, usize) {
 /// [`max_bearing_displacement`] squared (no square root).
 #[inline]
 pub fn max_bearing_displacement_sq(g: &Geometry, x: &[f64]) -> (f64, usize) {
-    let (s, c) = x[THETA].sin_cos();
+    max_bearing_displacement_sq_at(g, x, x[THETA].sin_cos())
+}
+
+/// [`max_bearing_displacement_sq`] given (sin θ, cos θ).
+#[inline]
+fn max_bearing_displacement_sq_at(g: &Geometry, x: &[f64], (s, c): (f64, f64)) -> (f64, usize) {
     let mut best = (f64::NEG_INFINITY, 0);
     for &i in &g.corners {
         let xi = g.xi[i];
@@ -63,7 +68,19 @@ pub fn cabinet_accelerations(
     ag: [f64; 2],
     out: &mut [[f64; 2]],
 ) {
-    let (s, c) = x[THETA].sin_cos();
+    cabinet_accelerations_at(g, x, dx, ag, x[THETA].sin_cos(), out);
+}
+
+/// [`cabinet_accelerations`] given (sin θ, cos θ).
+#[inline]
+fn cabinet_accelerations_at(
+    g: &Geometry,
+    x: &[f64],
+    dx: &[f64],
+    ag: [f64; 2],
+    (s, c): (f64, f64),
+    out: &mut [[f64; 2]],
+) {
     let (alpha, om2) = (dx[OMEGA], x[OMEGA] * x[OMEGA]);
     for (a, sj) in out.iter_mut().zip(&g.output_points) {
         let rs = [c * sj[0] - s * sj[1], s * sj[0] + c * sj[1]];
@@ -252,8 +269,9 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
             (PeakSampling::Dense, Some(s)) => s.interpolate_derivative(t, &mut self.dx[..BALLS]),
             _ => self.model.rhs(&self.x, ag, &mut self.dx),
         }
-        self.model
-            .cabinet_accelerations(&self.x, &self.dx, ag, &mut self.acc);
+        // one sin_cos of θ serves the accelerations and the displacements
+        let trig = self.x[THETA].sin_cos();
+        cabinet_accelerations_at(g, &self.x, &self.dx, ag, trig, &mut self.acc);
         let p = &mut self.peaks;
         // squared magnitudes are compared; a square root only when a maximum is beaten
         let a2_max = p.a_max_m_per_s2 * p.a_max_m_per_s2;
@@ -271,7 +289,7 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
             p.a_max_cabinet = bj + 1;
             self.new_max[0] = Some(t);
         }
-        let (d2, i) = max_bearing_displacement_sq(g, &self.x);
+        let (d2, i) = max_bearing_displacement_sq_at(g, &self.x, trig);
         let d = d2.sqrt();
         if d > p.d_max_m {
             p.d_max_m = d;
@@ -315,16 +333,16 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
                 self.model.rhs(&self.x, ag, &mut self.dx);
             }
         }
-        self.model
-            .cabinet_accelerations(&self.x, &self.dx, ag, &mut self.acc);
-        let a = self
+        let trig = self.x[THETA].sin_cos();
+        cabinet_accelerations_at(g, &self.x, &self.dx, ag, trig, &mut self.acc);
+        let (a2, j) = self
             .acc
             .iter()
             .enumerate()
-            .map(|(j, a)| (a[0].hypot(a[1]), j))
+            .map(|(j, a)| (a[0] * a[0] + a[1] * a[1], j))
             .fold((f64::NEG_INFINITY, 0), |m, x| if x.0 > m.0 { x } else { m });
-        let (d, i) = max_bearing_displacement(g, &self.x);
-        [a, (d, i), (self.x[THETA].abs(), 0)]
+        let (d2, i) = max_bearing_displacement_sq_at(g, &self.x, trig);
+        [(a2.sqrt(), j), (d2.sqrt(), i), (self.x[THETA].abs(), 0)]
     }
 
     /// Locates the maxima sampled in this step on the dense output (golden-section search

@@ -46,7 +46,8 @@ pub struct Record {
     pub name: String,
     /// Free text (for AT2, the event and station line).
     pub description: String,
-    /// Sample times (s), strictly increasing.
+    /// Sample times (s), strictly increasing. (Read-only in effect: [`Record::new`] builds
+    /// the lookup tables from them; make a new record for other times.)
     pub time: Vec<f64>,
     /// Accelerations (m/s²); for a uniaxial record the second component is zero.
     pub accel: Vec<[f64; 2]>,
@@ -56,6 +57,11 @@ pub struct Record {
     /// disagrees with the header).
     pub warnings: Vec<String>,
     uniform_dt: Option<f64>,
+    /// 1/dt for a uniform record: the segment index by a multiplication
+    inv_dt: f64,
+    /// 1/(t_{k+1} − t_k) per segment: the interpolation weight without a division (the
+    /// integrators and the peak sampling look the record up several times per step)
+    inv_span: Vec<f64>,
 }
 
 impl Record {
@@ -98,6 +104,7 @@ impl Record {
             .iter()
             .enumerate()
             .all(|(k, t)| (t - (time[0] + k as f64 * dt)).abs() <= 1e-9 * dt);
+        let inv_span = time.windows(2).map(|w| 1.0 / (w[1] - w[0])).collect();
         Ok(Self {
             name: name.to_string(),
             description: String::new(),
@@ -106,6 +113,8 @@ impl Record {
             biaxial,
             warnings,
             uniform_dt: uniform.then_some(dt),
+            inv_dt: 1.0 / dt,
+            inv_span,
         })
     }
 
@@ -144,8 +153,8 @@ impl Record {
     fn segment(&self, t: f64) -> usize {
         let n = self.time.len();
         let k = match self.uniform_dt {
-            Some(dt) => {
-                let mut k = ((t - self.time[0]) / dt) as usize;
+            Some(_) => {
+                let mut k = ((t - self.time[0]) * self.inv_dt) as usize;
                 k = k.min(n - 2);
                 // guard the rounding of the division
                 if self.time[k] > t {
@@ -178,8 +187,7 @@ impl Signal for Record {
             return [0.0, 0.0];
         }
         let k = self.segment(t);
-        let (t0, t1) = (self.time[k], self.time[k + 1]);
-        let w = (t - t0) / (t1 - t0);
+        let w = (t - self.time[k]) * self.inv_span[k];
         let (a, b) = (self.accel[k], self.accel[k + 1]);
         [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]
     }
