@@ -421,9 +421,18 @@ fn merge(m: MergeArgs) -> Result<()> {
     }
     write_atomic(&m.out.join("results.csv"), &text)?;
     let (n_lim, n_sum) = write_outputs(&m.out, &merged, &first.grid.scales, true)?;
+    let failed = merged.iter().filter(|r| r.status != "ok").count();
     out!(
         "{}",
-        json!({"out": m.out.display().to_string(), "shards": m.dirs.len(), "points": merged.len(), "performance_rows": n_lim, "summary_rows": n_sum})
+        json!({"out": m.out.display().to_string(), "shards": m.dirs.len(), "points": merged.len(), "failed": failed, "performance_rows": n_lim, "summary_rows": n_sum})
     );
+    // as a study run: everything is written, and the exit status says not all runs succeeded
+    if failed > 0 {
+        bail!(
+            "{failed} of {} merged runs failed (each row's status in {} says why)",
+            merged.len(),
+            m.out.join("results.csv").display()
+        );
+    }
     Ok(())
 }

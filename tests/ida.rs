@@ -219,6 +219,35 @@ fn failed_runs_are_recorded_and_make_the_exit_status_fail() {
     for r in rows {
         assert!(r.contains("40 steps"), "{r}");
     }
+    // shards with failed runs: each shard and their merge fail, with everything written
+    let mut shards = Vec::new();
+    for k in 1..=2 {
+        let dir = tmp(&format!("fail-shard{k}"));
+        let shard = format!("{k}/2");
+        let mut a: Vec<&str> = args[..args.len() - 2].to_vec();
+        a.extend(["--shard", &shard, "--out", dir.to_str().unwrap()]);
+        let out = Command::new(env!("CARGO_BIN_EXE_ris"))
+            .args(&a)
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        shards.push(dir);
+    }
+    let merged = tmp("fail-merged");
+    let out = Command::new(env!("CARGO_BIN_EXE_ris"))
+        .args(["ida", "merge"])
+        .args(&shards)
+        .arg("--out")
+        .arg(&merged)
+        .output()
+        .unwrap();
+    assert!(
+        !out.status.success(),
+        "merge of failed runs, yet exit status 0"
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("2 of 2 merged runs failed"), "{stderr}");
+    assert_eq!(results(&merged).len(), 2);
 }
 
 #[test]
