@@ -5,8 +5,6 @@ use ris_core::System;
 use ris_core::system::LipKind;
 use std::path::PathBuf;
 
-/// The system without its configuration: a TOML file (optional) and overrides of the bowl
-/// and damping (for studies that vary N and the eccentricity themselves).
 /// Integration tolerances, shared by every command that integrates.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ToleranceArgs {
@@ -42,6 +40,8 @@ impl ToleranceArgs {
     }
 }
 
+/// The system without its configuration: a TOML file (optional) and overrides of the bowl
+/// and damping (for studies that vary N and the eccentricity themselves).
 #[derive(clap::Args, Debug, Clone)]
 pub struct BaseSystemArgs {
     /// TOML system description (see `ris system`); flags below override its fields.

@@ -308,11 +308,15 @@ fn study(a: RunArgs) -> Result<()> {
             "summary_rows": n_sum,
         })
     );
-    // everything is written; the exit status tells a batch system that not all runs succeeded
+    failed_runs(failed, todo.len(), "runs", &out)
+}
+
+/// Once everything is written: an error (so a nonzero exit status, which a batch system
+/// sees) when some of the `total` runs failed.
+fn failed_runs(failed: usize, total: usize, what: &str, out: &Path) -> Result<()> {
     if failed > 0 {
         bail!(
-            "{failed} of {} runs failed (each row's status in {} says why; the performance curves end, marked incomplete, at them)",
-            todo.len(),
+            "{failed} of {total} {what} failed (each row's status in {} says why; the performance curves end, marked incomplete, at them)",
             out.join("results.csv").display()
         );
     }
@@ -426,13 +430,5 @@ fn merge(m: MergeArgs) -> Result<()> {
         "{}",
         json!({"out": m.out.display().to_string(), "shards": m.dirs.len(), "points": merged.len(), "failed": failed, "performance_rows": n_lim, "summary_rows": n_sum})
     );
-    // as a study run: everything is written, and the exit status says not all runs succeeded
-    if failed > 0 {
-        bail!(
-            "{failed} of {} merged runs failed (each row's status in {} says why)",
-            merged.len(),
-            m.out.join("results.csv").display()
-        );
-    }
-    Ok(())
+    failed_runs(failed, merged.len(), "merged runs", &m.out)
 }

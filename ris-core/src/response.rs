@@ -557,8 +557,7 @@ impl<'a, M: Model, Gm: GroundMotion, W: Write> HistoryWriter<'a, M, Gm, W> {
         use std::fmt::Write as _;
         let ag = self.ground.accel(t);
         self.model.rhs(&self.x, ag, &mut self.dx);
-        self.model
-            .cabinet_accelerations(&self.x, &self.dx, ag, &mut self.acc);
+        cabinet_accelerations(self.model.geometry(), &self.x, &self.dx, ag, &mut self.acc);
         self.line.clear();
         let _ = write!(self.line, "{t:.6}");
         for v in &self.x {

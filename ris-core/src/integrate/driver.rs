@@ -149,25 +149,9 @@ where
     let mut h = s.begin(p, t0, y0, &mut stats).min(params.h_max);
     let bps = p.breakpoints();
     let mut next_bp = bps.partition_point(|b| *b <= t0);
-    // kink functions and their signs
-    let nk = if params.kinks { p.n_kinks() } else { 0 };
-    let mut g_new = vec![0.0; nk];
-    let mut g_start = vec![0.0; nk];
-    let mut g_ref: Vec<i8> = vec![0; nk];
-    let mut g_buf = vec![0.0; nk];
+    let mut kinks = Kinks::new(p, if params.kinks { p.n_kinks() } else { 0 }, t0, y0);
     let mut y_buf = vec![0.0; n];
     let mut y_start = vec![0.0; n];
-    // kink scratch, sized once so that locating a kink does not allocate
-    let mut roots: Vec<(f64, usize)> = Vec::with_capacity(nk);
-    let mut crossed: Vec<usize> = Vec::with_capacity(nk);
-    let mut before: Vec<i8> = Vec::with_capacity(nk);
-    if nk > 0 {
-        p.kinks(t0, y0, &mut g_new);
-        for k in 0..nk {
-            g_ref[k] = sign(g_new[k]);
-        }
-        g_start.copy_from_slice(&g_new);
-    }
     let mut t = t0;
     while t < t_end {
         if stats.steps + stats.rejected >= params.max_steps {
@@ -210,28 +194,9 @@ where
         }
         let t_new = if hits { limit } else { t + h_step };
         match s.attempt(p, h_step, t_new, &mut stats) {
-            Attempt::Rejected { mut h_next } => {
+            Attempt::Rejected { h_next } => {
                 stats.rejected += 1;
-                if nk > 0 {
-                    // aim the retry at a kink the trial step ran across
-                    p.kinks(t_new, s.trial_state(), &mut g_buf);
-                    p.kinks(t, s.y(), &mut g_new);
-                    for k in 0..nk {
-                        let (g0, g1) = (g_new[k], g_buf[k]);
-                        if g_ref[k] != 0
-                            && sign(g1) == -g_ref[k]
-                            && sign(g0) != -g_ref[k]
-                            && g0 != g1
-                        {
-                            let frac = (g0 / (g0 - g1)).clamp(0.0, 1.0);
-                            let aim = 1.02 * frac * h_step;
-                            if aim > 1e-3 * h_step {
-                                h_next = h_next.min(aim);
-                            }
-                        }
-                    }
-                }
-                h = h_next;
+                h = kinks.aim_retry(p, t_new, s.trial_state(), h_step, h_next);
             }
             Attempt::Accepted { h_next } => {
                 if !s.y().iter().all(|v| v.is_finite()) {
@@ -246,19 +211,7 @@ where
                     ));
                 }
                 stats.steps += 1;
-                let crossing = if nk > 0 {
-                    p.kinks(t_new, s.y(), &mut g_new);
-                    earliest_crossing(
-                        p,
-                        s.dense(),
-                        (&g_ref, &g_start, &g_new),
-                        &mut y_buf,
-                        &mut roots,
-                        &mut crossed,
-                    )
-                } else {
-                    None
-                };
+                let crossing = kinks.earliest_crossing(p, t_new, s.y(), s.dense(), &mut y_buf);
                 let (flow, t_reached, h_next) = match crossing {
                     Some(tk) if tk < t_new && s.redo_at_kinks() => {
                         // the step's stages ran past the kink: redo it from its start so
@@ -272,17 +225,7 @@ where
                             Attempt::Accepted { .. } => {
                                 stats.steps += 1;
                                 let flow = observer.step(s.dense());
-                                y_buf.copy_from_slice(s.y());
-                                flip_crossed(
-                                    p,
-                                    tk,
-                                    &y_buf,
-                                    &crossed,
-                                    &mut before,
-                                    &mut g_ref,
-                                    &mut g_new,
-                                );
-                                g_start.copy_from_slice(&g_new);
+                                kinks.cross(p, tk, s.y());
                                 stats.kink_events += 1;
                                 // the redone step ends on the kink: no restart needed (f is
                                 // continuous there, only its derivative jumps)
@@ -307,8 +250,7 @@ where
                             t: tk,
                             y: &y_buf,
                         });
-                        flip_crossed(p, tk, &y_buf, &crossed, &mut before, &mut g_ref, &mut g_new);
-                        g_start.copy_from_slice(&g_new);
+                        kinks.cross(p, tk, &y_buf);
                         stats.kink_events += 1;
                         s.restart_at(p, tk, &y_buf, &mut stats);
                         s.kink_crossed();
@@ -316,8 +258,7 @@ where
                     }
                     _ => {
                         let flow = observer.step(s.dense());
-                        update_signs(&mut g_ref, &g_new);
-                        g_start.copy_from_slice(&g_new);
+                        kinks.advance();
                         (flow, t_new, h_next)
                     }
                 };
@@ -339,35 +280,6 @@ where
         t,
         y: s.y().to_vec(),
     })
-}
-
-/// The signs after a kink at `t`: the crossed functions take the far side even if the
-/// state lies a hair short of their root.
-fn flip_crossed<P: OdeProblem + ?Sized>(
-    p: &P,
-    t: f64,
-    y: &[f64],
-    crossed: &[usize],
-    before: &mut Vec<i8>,
-    g_ref: &mut [i8],
-    g_new: &mut [f64],
-) {
-    before.clear();
-    before.extend(crossed.iter().map(|k| g_ref[*k]));
-    p.kinks(t, y, g_new);
-    update_signs(g_ref, g_new);
-    for (k, b) in crossed.iter().zip(before.iter()) {
-        g_ref[*k] = -b;
-    }
-}
-
-fn update_signs(g_ref: &mut [i8], g: &[f64]) {
-    for (r, v) in g_ref.iter_mut().zip(g) {
-        let s = sign(*v);
-        if s != 0 {
-            *r = s;
-        }
-    }
 }
 
 /// An accepted step cut short at a kink: observers see it end at `t`.
@@ -398,79 +310,177 @@ impl DenseOutput for Truncated<'_> {
     }
 }
 
-/// The kink functions crossing zero (against their reference signs) earliest in the step,
-/// and where: t*, with every function whose root lies within a hair of t* left in `crossed`
-/// (`roots` is scratch; neither allocates once sized to the number of kinks). A root
-/// at the very start of the step is ignored (the function is treated as already across).
-/// Roots are found by the Illinois method on the dense output, evaluating only the
-/// function concerned, to 1e-10 of the step.
-fn earliest_crossing<P: OdeProblem + ?Sized>(
-    p: &P,
-    d: &dyn DenseOutput,
-    (g_ref, g_start, g_end): (&[i8], &[f64], &[f64]),
-    y: &mut [f64],
-    roots: &mut Vec<(f64, usize)>,
-    crossed: &mut Vec<usize>,
-) -> Option<f64> {
-    let (a, b) = (d.t_prev(), d.t());
-    let tol = 1e-10 * (b - a) + 2.0 * f64::EPSILON * b.abs();
-    roots.clear();
-    crossed.clear();
-    let mut best = b;
-    for k in 0..g_ref.len() {
-        let s = g_ref[k];
-        if s == 0 || sign(g_end[k]) != -s || sign(g_start[k]) == -s {
-            continue;
+/// The kink functions' reference signs (the side of each kink the state is on) and values,
+/// with the scratch for locating their roots, all sized once: following the kinks does not
+/// allocate. With no kink functions every method is a no-op.
+struct Kinks {
+    /// Reference sign per function (0 until the state leaves its root).
+    g_ref: Vec<i8>,
+    /// Values at the current point.
+    g_start: Vec<f64>,
+    /// Values at the end of the last accepted step (or at the kink it was cut at).
+    g_end: Vec<f64>,
+    /// Values at a rejected trial's end.
+    g_trial: Vec<f64>,
+    roots: Vec<(f64, usize)>,
+    crossed: Vec<usize>,
+    before: Vec<i8>,
+}
+
+impl Kinks {
+    fn new<P: OdeProblem + ?Sized>(p: &P, nk: usize, t0: f64, y0: &[f64]) -> Self {
+        let mut k = Self {
+            g_ref: vec![0; nk],
+            g_start: vec![0.0; nk],
+            g_end: vec![0.0; nk],
+            g_trial: vec![0.0; nk],
+            roots: Vec::with_capacity(nk),
+            crossed: Vec::with_capacity(nk),
+            before: Vec::with_capacity(nk),
+        };
+        if nk > 0 {
+            p.kinks(t0, y0, &mut k.g_start);
+            for (r, g) in k.g_ref.iter_mut().zip(&k.g_start) {
+                *r = sign(*g);
+            }
         }
-        let (mut lo, mut hi) = (a, b);
-        let (mut g_lo, mut g_hi) = (g_start[k], g_end[k]);
-        // only roots no later than the earliest so far matter
-        if best < b {
-            d.interpolate(best, y);
-            let gb = p.kink(k, best, y);
-            if sign(gb) == s {
+        k
+    }
+
+    /// `h_next` after a rejected step, shortened to aim the retry at a kink the trial
+    /// (ending at `t_new` in `trial`) ran across, as linear interpolation of g predicts.
+    fn aim_retry<P: OdeProblem + ?Sized>(
+        &mut self,
+        p: &P,
+        t_new: f64,
+        trial: &[f64],
+        h_step: f64,
+        mut h_next: f64,
+    ) -> f64 {
+        if self.g_ref.is_empty() {
+            return h_next;
+        }
+        p.kinks(t_new, trial, &mut self.g_trial);
+        for k in 0..self.g_ref.len() {
+            let (g0, g1, r) = (self.g_start[k], self.g_trial[k], self.g_ref[k]);
+            if r != 0 && sign(g1) == -r && sign(g0) != -r && g0 != g1 {
+                let frac = (g0 / (g0 - g1)).clamp(0.0, 1.0);
+                let aim = 1.02 * frac * h_step;
+                if aim > 1e-3 * h_step {
+                    h_next = h_next.min(aim);
+                }
+            }
+        }
+        h_next
+    }
+
+    /// After an accepted step ending at (`t_end`, `y_end`) with dense output `d`: the
+    /// earliest time t* in it where kink functions cross zero against their reference
+    /// signs, with every function whose root lies within a hair of t* kept for
+    /// [`Self::cross`]. A root at the very start of the step is ignored (the function is
+    /// treated as already across). Roots are found by the Illinois method on the dense
+    /// output, evaluating only the function concerned, to 1e-10 of the step; `y` is
+    /// scratch for the interpolated state.
+    fn earliest_crossing<P: OdeProblem + ?Sized>(
+        &mut self,
+        p: &P,
+        t_end: f64,
+        y_end: &[f64],
+        d: &dyn DenseOutput,
+        y: &mut [f64],
+    ) -> Option<f64> {
+        if self.g_ref.is_empty() {
+            return None;
+        }
+        p.kinks(t_end, y_end, &mut self.g_end);
+        let (g_ref, g_start, g_end) = (&self.g_ref, &self.g_start, &self.g_end);
+        let (a, b) = (d.t_prev(), d.t());
+        let tol = 1e-10 * (b - a) + 2.0 * f64::EPSILON * b.abs();
+        self.roots.clear();
+        self.crossed.clear();
+        let mut best = b;
+        for k in 0..g_ref.len() {
+            let s = g_ref[k];
+            if s == 0 || sign(g_end[k]) != -s || sign(g_start[k]) == -s {
                 continue;
             }
-            hi = best;
-            g_hi = gb;
-        }
-        // Illinois: regula falsi that halves the stale end's value
-        let mut side = 0;
-        for _ in 0..60 {
-            if hi - lo <= tol {
-                break;
-            }
-            let mut tm = hi - g_hi * (hi - lo) / (g_hi - g_lo);
-            if !(tm > lo && tm < hi) {
-                tm = 0.5 * (lo + hi);
-            }
-            d.interpolate(tm, y);
-            let gm = p.kink(k, tm, y);
-            if sign(gm) != s {
-                hi = tm;
-                g_hi = gm;
-                if side == -1 {
-                    g_lo *= 0.5;
+            let (mut lo, mut hi) = (a, b);
+            let (mut g_lo, mut g_hi) = (g_start[k], g_end[k]);
+            // only roots no later than the earliest so far matter
+            if best < b {
+                d.interpolate(best, y);
+                let gb = p.kink(k, best, y);
+                if sign(gb) == s {
+                    continue;
                 }
-                side = -1;
-            } else {
-                lo = tm;
-                g_lo = gm;
-                if side == 1 {
-                    g_hi *= 0.5;
+                hi = best;
+                g_hi = gb;
+            }
+            // Illinois: regula falsi that halves the stale end's value
+            let mut side = 0;
+            for _ in 0..60 {
+                if hi - lo <= tol {
+                    break;
                 }
-                side = 1;
+                let mut tm = hi - g_hi * (hi - lo) / (g_hi - g_lo);
+                if !(tm > lo && tm < hi) {
+                    tm = 0.5 * (lo + hi);
+                }
+                d.interpolate(tm, y);
+                let gm = p.kink(k, tm, y);
+                if sign(gm) != s {
+                    hi = tm;
+                    g_hi = gm;
+                    if side == -1 {
+                        g_lo *= 0.5;
+                    }
+                    side = -1;
+                } else {
+                    lo = tm;
+                    g_lo = gm;
+                    if side == 1 {
+                        g_hi *= 0.5;
+                    }
+                    side = 1;
+                }
+            }
+            if hi - a > 1e-9 * (b - a) + 4.0 * f64::EPSILON * a.abs() {
+                self.roots.push((hi, k));
+                best = best.min(hi);
             }
         }
-        if hi - a > 1e-9 * (b - a) + 4.0 * f64::EPSILON * a.abs() {
-            roots.push((hi, k));
-            best = best.min(hi);
+        if self.roots.is_empty() {
+            return None;
+        }
+        let near = 1e-8 * (b - a);
+        let roots = &self.roots;
+        self.crossed
+            .extend(roots.iter().filter(|r| r.0 - best <= near).map(|r| r.1));
+        Some(best)
+    }
+
+    /// The state (t, y) is on the kink found by [`Self::earliest_crossing`]: it becomes the
+    /// current point, and the crossed functions take the far side even if the state lies
+    /// a hair short of their root.
+    fn cross<P: OdeProblem + ?Sized>(&mut self, p: &P, t: f64, y: &[f64]) {
+        self.before.clear();
+        self.before
+            .extend(self.crossed.iter().map(|k| self.g_ref[*k]));
+        p.kinks(t, y, &mut self.g_end);
+        self.advance();
+        for (k, b) in self.crossed.iter().zip(&self.before) {
+            self.g_ref[*k] = -b;
         }
     }
-    if roots.is_empty() {
-        return None;
+
+    /// The end of the last step (no kink in it) becomes the current point.
+    fn advance(&mut self) {
+        for (r, v) in self.g_ref.iter_mut().zip(&self.g_end) {
+            let s = sign(*v);
+            if s != 0 {
+                *r = s;
+            }
+        }
+        self.g_start.copy_from_slice(&self.g_end);
     }
-    let near = 1e-8 * (b - a);
-    crossed.extend(roots.iter().filter(|r| r.0 - best <= near).map(|r| r.1));
-    Some(best)
 }

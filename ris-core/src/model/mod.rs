@@ -61,10 +61,6 @@ pub trait Model: Send + Sync {
     fn energy(&self, x: &[f64]) -> response::Energy {
         response::energy(self.geometry(), x)
     }
-    /// The cabinets' total accelerations, Eq. (17), given the state and its rate.
-    fn cabinet_accelerations(&self, x: &[f64], dx: &[f64], ag: [f64; 2], out: &mut [[f64; 2]]) {
-        response::cabinet_accelerations(self.geometry(), x, dx, ag, out);
-    }
 }
 
 impl<M: Model + ?Sized> Model for &M {
@@ -88,9 +84,6 @@ impl<M: Model + ?Sized> Model for &M {
     }
     fn energy(&self, x: &[f64]) -> response::Energy {
         (**self).energy(x)
-    }
-    fn cabinet_accelerations(&self, x: &[f64], dx: &[f64], ag: [f64; 2], out: &mut [[f64; 2]]) {
-        (**self).cabinet_accelerations(x, dx, ag, out)
     }
 }
 

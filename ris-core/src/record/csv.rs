@@ -115,49 +115,40 @@ mod tests {
         assert_eq!(r.sample(0.5), [G, 2.0 * G]);
     }
 
+    /// The error message for a bad file's text.
+    fn err(text: &str) -> String {
+        parse(text, "x.csv").unwrap_err().to_string()
+    }
+
     #[test]
     fn bad_files() {
-        let e = parse("t,acc\n0,1\n", "x.csv").unwrap_err().to_string();
+        let e = err("t,acc\n0,1\n");
         assert!(
             e.starts_with("x.csv:1: header: missing column") && e.contains("[t, acc]"),
             "{e}"
         );
-        let e = parse("time,agx\n0,1\n", "x.csv").unwrap_err().to_string();
+        let e = err("time,agx\n0,1\n");
         assert!(e.contains("both 'agx' and 'agy'"), "{e}");
-        let e = parse("ag\n1\n", "x.csv").unwrap_err().to_string();
+        let e = err("ag\n1\n");
         assert!(e.contains("time column"), "{e}");
-        let e = parse("t,ag\n0,1\n0.1,2\n0.1,3\n", "x.csv")
-            .unwrap_err()
-            .to_string();
+        let e = err("t,ag\n0,1\n0.1,2\n0.1,3\n");
         assert_eq!(e, "x.csv:4: t: repeated time t = 0.1 s");
-        let e = parse("t,ag\n0,1\n0.2,2\n0.1,3\n", "x.csv")
-            .unwrap_err()
-            .to_string();
+        let e = err("t,ag\n0,1\n0.2,2\n0.1,3\n");
         assert!(e.starts_with("x.csv:4: t: time goes backwards"), "{e}");
-        let e = parse("t,ag\n0,1\n0.1,NaN\n", "x.csv")
-            .unwrap_err()
-            .to_string();
+        let e = err("t,ag\n0,1\n0.1,NaN\n");
         assert!(e.starts_with("x.csv:3: ag:"), "{e}");
-        let e = parse("t,ag\n", "x.csv").unwrap_err().to_string();
+        let e = err("t,ag\n");
         assert!(e.contains("no data rows"), "{e}");
-        let e = parse("t,ag\n0,1\n", "x.csv").unwrap_err().to_string();
+        let e = err("t,ag\n0,1\n");
         assert!(e.contains("at least two samples"), "{e}");
         // ambiguous headers and rows are errors, not a silent choice
-        let e = parse("t,ag,ag_g\n0,1,2\n1,1,2\n", "x.csv")
-            .unwrap_err()
-            .to_string();
+        let e = err("t,ag,ag_g\n0,1,2\n1,1,2\n");
         assert!(e.starts_with("x.csv:1: header: ambiguous"), "{e}");
-        let e = parse("t,ag_g,agx,agy\n0,1,2,3\n1,1,2,3\n", "x.csv")
-            .unwrap_err()
-            .to_string();
+        let e = err("t,ag_g,agx,agy\n0,1,2,3\n1,1,2,3\n");
         assert!(e.contains("ambiguous"), "{e}");
-        let e = parse("t,ag_g,ag_g\n0,1,2\n1,1,2\n", "x.csv")
-            .unwrap_err()
-            .to_string();
+        let e = err("t,ag_g,ag_g\n0,1,2\n1,1,2\n");
         assert!(e.contains("more than once"), "{e}");
-        let e = parse("t,ag\n0,1\n1,1,7\n", "x.csv")
-            .unwrap_err()
-            .to_string();
+        let e = err("t,ag\n0,1\n1,1,7\n");
         assert!(e.starts_with("x.csv:3: row: 3 fields"), "{e}");
     }
 
