@@ -30,6 +30,13 @@ ris_macros::ris_model! {
 }
 
 ris_macros::ris_model! {
+    /// Two cabinets on massive balls: six bearings, so the AVX2 rhs has a half group.
+    struct Ball2;
+    cabinets = 2;
+    ball_inertia = true;
+}
+
+ris_macros::ris_model! {
     /// Three cabinets on massless balls, as in the paper.
     struct Plain3;
     cabinets = 3;
@@ -219,6 +226,43 @@ fn massless_balls_give_the_plain_model_exactly() {
     eprintln!("m_b = 0: worst normwise relative rhs difference {worst:.1e}");
     // and the massless model refuses massive balls rather than ignoring them
     assert!(Plain3::new(&system(3, 1.0)).is_err());
+}
+
+/// The AVX2 lane code (`rhs`, where the CPU has AVX2) and the scalar code agree with
+/// massive balls, whose mass-matrix terms are summed over the lanes (and masked out of the
+/// half group's padding lanes for N = 2).
+macro_rules! lanes_agree {
+    ($model:ty, $n:expr) => {{
+        let mut rng = Rng(31 + $n);
+        let mut sys = system($n, 4.0);
+        sys.ex_m = 0.05;
+        let m = <$model>::new(&sys).unwrap();
+        for amp in [0.02, 0.15, 0.2] {
+            for _ in 0..100 {
+                let x = random_state(m.geometry(), &mut rng, amp);
+                let ag = [rng.range(-5.0, 5.0), rng.range(-5.0, 5.0)];
+                let (mut a, mut b) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+                m.rhs(&x, ag, &mut a);
+                m.rhs_portable(
+                    x.as_slice().try_into().unwrap(),
+                    ag,
+                    b.as_mut_slice().try_into().unwrap(),
+                );
+                let d = a
+                    .iter()
+                    .zip(&b)
+                    .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+                assert!(d <= 1e-13 * max_abs(&b), "N = {}: {d:e}", $n);
+            }
+        }
+    }};
+}
+
+#[test]
+fn ball_models_lane_code_agrees_with_the_scalar_code() {
+    lanes_agree!(Ball1, 1);
+    lanes_agree!(Ball2, 2);
+    lanes_agree!(Ball3, 3);
 }
 
 /// A random state with the balls in the spherical centre, the cone or the lip.

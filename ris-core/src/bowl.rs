@@ -355,6 +355,37 @@ impl BowlKernel {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+impl BowlKernel {
+    /// [`Self::k`] in the four lanes of an AVX register, for generated code evaluating
+    /// several bearings at once: the same bits lane by lane, the region chosen by blends
+    /// rather than branches (k = num/√arg with arg = R² − ρ, num = 1 on the sphere and
+    /// arg = ρ, num = s + lip excess elsewhere).
+    ///
+    /// # Safety
+    /// Safe to call from code compiled with AVX2 (`#[target_feature(enable = "avx2")]`, as
+    /// the generated lane code is); elsewhere only once the CPU is known to have AVX2.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub fn k_avx2(&self, rho: core::arch::x86_64::__m256d) -> core::arch::x86_64::__m256d {
+        use core::arch::x86_64::*;
+        let sphere = _mm256_cmp_pd::<_CMP_LE_OQ>(rho, _mm256_set1_pd(self.r1_sq));
+        let arg = _mm256_blendv_pd(rho, _mm256_sub_pd(_mm256_set1_pd(self.r_sq), rho), sphere);
+        let root = _mm256_sqrt_pd(arg);
+        let beyond = _mm256_sub_pd(root, _mm256_set1_pd(self.bowl.lip_radius));
+        let d = _mm256_max_pd(beyond, _mm256_setzero_pd());
+        let excess = match self.bowl.lip {
+            Lip::Linear { slope } => _mm256_mul_pd(_mm256_set1_pd(slope), d),
+            Lip::Hertz { k } => {
+                _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(k), d), _mm256_sqrt_pd(d))
+            }
+        };
+        let cone = _mm256_add_pd(_mm256_set1_pd(self.bowl.slope), excess);
+        let num = _mm256_blendv_pd(cone, _mm256_set1_pd(1.0), sphere);
+        _mm256_div_pd(num, root)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -521,5 +552,32 @@ mod tests {
         assert_eq!(b.region(0.0), Region::Spherical);
         assert_eq!(b.region(0.05), Region::Conical);
         assert_eq!(b.region(0.0901), Region::Lip);
+    }
+
+    /// The AVX2 kernel gives the scalar kernel's bits in every region, for both lip laws.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    #[allow(unsafe_code)]
+    fn avx2_kernel_matches_the_scalar_kernel() {
+        use core::arch::x86_64::*;
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        for lip in [Lip::Linear { slope: 100.0 }, Lip::Hertz { k: 3.0e4 }] {
+            let bowl = Bowl { lip, ..Bowl::PAPER };
+            let kern = bowl.kernel();
+            let rho: Vec<f64> = (0..4000).map(|i| (i as f64 * 3.1e-5).powi(2)).collect();
+            for quad in rho.chunks(4) {
+                let mut out = [0.0f64; 4];
+                // SAFETY: AVX2 checked above; `quad` and `out` hold four f64 each
+                unsafe {
+                    let v = _mm256_loadu_pd(quad.as_ptr());
+                    _mm256_storeu_pd(out.as_mut_ptr(), kern.k_avx2(v));
+                }
+                for (r, k) in quad.iter().zip(out) {
+                    assert_eq!(k.to_bits(), kern.k(*r).to_bits(), "ρ = {r}, {lip:?}");
+                }
+            }
+        }
     }
 }

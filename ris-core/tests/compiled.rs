@@ -130,6 +130,48 @@ fn compiled_rhs_agrees_with_generic_n8() {
     agree_on_rhs(Compiled8::new, 8);
 }
 
+/// The scalar rhs (`rhs_portable`, what CPUs without AVX2 run) against the generic model
+/// and against `rhs` (the AVX2 lane code where the CPU has it), on the same states.
+macro_rules! portable_rhs_agrees {
+    ($model:ty, $n:expr) => {{
+        let mut rng = Rng($n as u64 * 4271);
+        for sys in systems($n) {
+            let fast = <$model>::new(&sys).unwrap();
+            let reference = GenericModel::new(&sys).unwrap();
+            for region in [Where::Centre, Where::NearZero, Where::Cone, Where::Lip] {
+                for _ in 0..40 {
+                    let x = random_state(&fast, &mut rng, region);
+                    let ag = [rng.range(-5.0, 5.0), rng.range(-5.0, 5.0)];
+                    let (mut a, mut b, mut c) =
+                        (vec![0.0; x.len()], vec![0.0; x.len()], vec![0.0; x.len()]);
+                    fast.rhs_portable(
+                        x.as_slice().try_into().unwrap(),
+                        ag,
+                        a.as_mut_slice().try_into().unwrap(),
+                    );
+                    reference.rhs(&x, ag, &mut b);
+                    fast.rhs(&x, ag, &mut c);
+                    let (e, l) = (normwise(&a, &b), normwise(&c, &a));
+                    assert!(e < 1e-12 && l < 1e-12, "N={} {region:?}: {e:e} {l:e}", $n);
+                }
+            }
+            eprintln!(
+                "N = {}: rhs runs the AVX2 lane code: {}",
+                $n,
+                fast.rhs_uses_avx2()
+            );
+        }
+    }};
+}
+
+#[test]
+fn portable_rhs_agrees_with_generic_and_with_the_lane_code() {
+    portable_rhs_agrees!(Compiled1, 1);
+    portable_rhs_agrees!(Compiled2, 2);
+    portable_rhs_agrees!(Compiled4, 4);
+    portable_rhs_agrees!(Compiled8, 8);
+}
+
 fn agree_on_jacobian<M: Model>(make: fn(&System) -> ris_core::Result<M>, n: usize) {
     let mut rng = Rng(n as u64 * 104729);
     for sys in systems(n).into_iter().step_by(3) {

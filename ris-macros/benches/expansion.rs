@@ -26,6 +26,10 @@ mod codegen;
 #[path = "../src/expr/mod.rs"]
 mod expr;
 #[allow(dead_code, unused_imports)]
+#[path = "../src/lanes.rs"]
+mod lanes;
+
+#[allow(dead_code, unused_imports)]
 #[path = "../src/mechanics.rs"]
 mod mechanics;
 #[allow(dead_code, unused_imports)]

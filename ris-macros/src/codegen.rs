@@ -34,6 +34,8 @@ pub struct Sizes {
     pub precomputed: usize,
     /// Structurally nonzero entries of ∂f/∂x.
     pub jacobian_nonzeros: usize,
+    /// `let` bindings in one group of four bearings of the AVX2 rhs.
+    pub lane_group_lets: usize,
 }
 
 /// What the emitter needs to know about symbols.
@@ -374,6 +376,7 @@ fn dispatched(
 pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
     let n = d.bearings();
     let ns = d.state.len();
+    let lane_code = crate::lanes::generate(d, ns);
     let upper = UPPER;
     // derivatives
     let states = d.state.clone();
@@ -645,6 +648,7 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
         jacobian_lets: jac_slots.len(),
         precomputed: npre,
         jacobian_nonzeros: nnz,
+        lane_group_lets: lane_code.group_lets,
     };
 
     let Spec {
@@ -724,6 +728,11 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             #(#pj_cols)*
         },
     );
+    let crate::lanes::LaneCode {
+        field_type: lane_field,
+        items: lane_items,
+        ..
+    } = lane_code;
     let tokens = quote! {
         #(#attrs)*
         #[doc = #doc]
@@ -733,6 +742,8 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             kern: ::ris_core::bowl::BowlKernel,
             params: [f64; #np],
             pre: [f64; #npre],
+            lanes: #lane_field,
+            avx2: bool,
         }
 
         #[allow(clippy::all, clippy::pedantic, clippy::nursery, unused_parens, unused_variables)]
@@ -772,7 +783,12 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 #ball_params
                 let kern = geom.bowl.kernel();
                 let pre = Self::precompute(&params);
-                Ok(Self { geom, kern, params, pre })
+                let lanes = Self::lanes(&params);
+                #[cfg(target_arch = "x86_64")]
+                let avx2 = ::std::arch::is_x86_feature_detected!("avx2");
+                #[cfg(not(target_arch = "x86_64"))]
+                let avx2 = false;
+                Ok(Self { geom, kern, params, pre, lanes, avx2 })
             }
 
             /// The run-time parameter values (see [`Self::PARAMETERS`]).
@@ -789,8 +805,33 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             }
 
             /// ẋ = f(x, ü_g) on fixed-size arrays.
+            ///
+            /// On x86-64 CPUs with AVX2 this evaluates the bearings four at a time in AVX2
+            /// lanes (the bearing template, see [`Self::rhs_portable`] for the code used
+            /// elsewhere); the two agree to rounding.
             #[inline]
+            #[allow(unsafe_code)]
             pub fn rhs_fixed(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
+                #[cfg(target_arch = "x86_64")]
+                {
+                    if self.avx2 {
+                        // SAFETY: the CPU has AVX2 (checked in `new`), the one feature the callee is compiled with
+                        unsafe { self.rhs_avx2(x, ag, dx) };
+                        return;
+                    }
+                }
+                self.rhs_portable(x, ag, dx);
+            }
+
+            /// Whether [`Self::rhs_fixed`] runs the AVX2 lane code on this CPU.
+            pub fn rhs_uses_avx2(&self) -> bool {
+                self.avx2
+            }
+
+            /// [`Self::rhs_fixed`] for any CPU: every bearing unrolled, scalar.
+            #[doc(hidden)]
+            #[inline]
+            pub fn rhs_portable(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
                 let pre = &self.pre;
                 let kern = &self.kern;
                 #rhs_work
@@ -804,6 +845,8 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 dx[5] = acc[2];
                 #(#rate_stores)*
             }
+
+            #lane_items
 
             #jac_fns
 

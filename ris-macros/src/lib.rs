@@ -24,6 +24,7 @@
 
 mod codegen;
 pub(crate) mod expr;
+mod lanes;
 mod mechanics;
 mod spec;
 

@@ -66,6 +66,33 @@ pub struct Derived {
     pub potential: Id,
     /// The ODE state symbols in the order of Eq. (15).
     pub state: Vec<Id>,
+    /// The same equations as platform terms plus a sum of one bearing's terms.
+    pub template: Template,
+}
+
+/// The equations of motion as the platform's terms plus, for each bearing, one template
+/// evaluated at that bearing's lane values: A = A_p + Σ_i A_b(i), b = b_p + Σ_i b_b(i). The
+/// template is derived like the whole array, for one bearing whose geometry ξ, weight
+/// W = m g b and damping c are symbols, so that generated code can evaluate it for several
+/// bearings at once (SIMD lanes).
+#[derive(Clone, Debug)]
+pub struct Template {
+    /// A_p(θ): the platform's part of A.
+    pub platform_mass: [[Id; 3]; 3],
+    /// b_p(θ, θ̇, ü_g): the platform's part of b.
+    pub platform_forcing: [Id; 3],
+    /// A_b: one bearing's part of A (zero with massless balls).
+    pub mass: [[Id; 3]; 3],
+    /// b_b: one bearing's part of b.
+    pub forcing: [Id; 3],
+    /// ṙ of the bearing's ball, Eq. (2).
+    pub rates: [Id; 2],
+    /// The bearing's ball position r (state symbols of the template).
+    pub r: [Id; 2],
+    /// The lane symbols ξ_x, ξ_y, W, c.
+    pub lane: [Id; 4],
+    /// For each bearing, the parameter-only expressions of its lane symbols' values.
+    pub lane_values: Vec<[Id; 4]>,
 }
 
 impl Derived {
@@ -277,6 +304,176 @@ pub fn derive(opts: Options) -> Derived {
         })
         .collect();
 
+    let coords = Coords {
+        q: q.clone(),
+        qd: qd.clone(),
+        qdd: qdd.clone(),
+        vg,
+        ag,
+    };
+    let (mass, forcing, rate_map) = reduce(
+        &mut g,
+        &coords,
+        kinetic_full,
+        potential,
+        rayleigh,
+        &ball_rates,
+    );
+    let zero = g.zero();
+
+    let mut energy_map = rate_map;
+    energy_map.insert(vg[0], zero);
+    energy_map.insert(vg[1], zero);
+    let kinetic = g.subst(kinetic_full, &energy_map);
+
+    // --- the same equations split into the platform's terms and one bearing's, that
+    // bearing's geometry, weight and damping symbols (Lagrange's equations are linear in L,
+    // and T, V, F and the constraints are sums over the bearings)
+    let platform_t = g.add(vec![t1, t2]);
+    let platform_coords = Coords {
+        q: q[..3].to_vec(),
+        qd: qd[..3].to_vec(),
+        qdd: qdd[..3].to_vec(),
+        vg,
+        ag,
+    };
+    let (platform_mass, platform_forcing, _) =
+        reduce(&mut g, &platform_coords, platform_t, zero, zero, &[]);
+    let tr = [g.symbol("tr_x"), g.symbol("tr_y")];
+    let trd = [g.symbol("tr_x_d"), g.symbol("tr_y_d")];
+    let trdd = [g.symbol("tr_x_dd"), g.symbol("tr_y_dd")];
+    let lane = [
+        g.param_symbol("lane_xi_x"),
+        g.param_symbol("lane_xi_y"),
+        g.param_symbol("lane_weight"),
+        g.param_symbol("lane_damping"),
+    ];
+    let lxi = [lane[0], lane[1]];
+    let rxi = rot(&mut g, lxi);
+    let tq = {
+        let a = g.add(vec![ux, rxi[0]]);
+        let a = g.sub(a, lxi[0]);
+        let a = g.sub(a, tr[0]);
+        let b = g.add(vec![uy, rxi[1]]);
+        let b = g.sub(b, lxi[1]);
+        let b = g.sub(b, tr[1]);
+        [a, b]
+    };
+    let tr2 = dot(&mut g, tr, tr);
+    let tq2 = dot(&mut g, tq, tq);
+    let thr = g.prim(Prim::Height, tr2);
+    let thq = g.prim(Prim::Height, tq2);
+    let th_sum = g.add2(thr, thq);
+    let mut tv_terms = vec![g.mul2(lane[2], th_sum)];
+    let mut tt_terms = Vec::new();
+    if let Some((mb, rb)) = ball {
+        tv_terms.push(g.mul(vec![mb, grav, thr]));
+        let vb = [g.add2(vg[0], trd[0]), g.add2(vg[1], trd[1])];
+        let vb2 = dot(&mut g, vb, vb);
+        tt_terms.push(g.mul(vec![half, mb, vb2]));
+        let rd2 = dot(&mut g, trd, trd);
+        let rb2 = g.mul2(rb, rb);
+        let two_fifths = g.cst(0.4);
+        let ib = g.mul(vec![two_fifths, mb, rb2]);
+        let w2 = g.div(rd2, rb2);
+        tt_terms.push(g.mul(vec![half, ib, w2]));
+    }
+    let tv = g.add(tv_terms);
+    let tt = g.add(tt_terms);
+    let trd2 = dot(&mut g, trd, trd);
+    let tf = g.mul(vec![half, lane[3], trd2]);
+    let trate = {
+        let wx = g.add(vec![lxi[0], tr[0]]);
+        let wx = g.sub(wx, ux);
+        let wy = g.add(vec![lxi[1], tr[1]]);
+        let wy = g.sub(wy, uy);
+        let dw = [g.neg(wy), wx];
+        let a = g.mul2(om, dw[0]);
+        let b = g.mul2(om, dw[1]);
+        let sx = g.add2(vx, a);
+        let sy = g.add2(vy, b);
+        [g.mul2(half, sx), g.mul2(half, sy)]
+    };
+    let bearing_coords = Coords {
+        q: vec![ux, uy, th, tr[0], tr[1]],
+        qd: vec![vx, vy, om, trd[0], trd[1]],
+        qdd: vec![qdd[0], qdd[1], qdd[2], trdd[0], trdd[1]],
+        vg,
+        ag,
+    };
+    let (bearing_mass, bearing_forcing, _) = reduce(&mut g, &bearing_coords, tt, tv, tf, &[trate]);
+    // each bearing's lane values: ξ_i, W_i = m g b_i (b_i the sum of the weights of Eq. 6
+    // of the cabinets it carries), c_i
+    let mut weights: Vec<Vec<Id>> = vec![Vec::new(); n];
+    for j in 0..n_cab {
+        for k in 0..4 {
+            weights[2 * j + k].push(a[k]);
+        }
+    }
+    let lane_values: Vec<[Id; 4]> = (0..n)
+        .map(|i| {
+            let b = g.add(weights[i].clone());
+            let w = g.mul2(mg, b);
+            [xi[i][0], xi[i][1], w, damping[i]]
+        })
+        .collect();
+    let template = Template {
+        platform_mass,
+        platform_forcing,
+        mass: bearing_mass,
+        forcing: bearing_forcing,
+        rates: trate,
+        r: tr,
+        lane,
+        lane_values,
+    };
+
+    let mut state = vec![q[0], q[1], q[2], qd[0], qd[1], qd[2]];
+    state.extend_from_slice(&q[3..]);
+    Derived {
+        g,
+        sym: Symbols {
+            q,
+            ag,
+            params,
+            bowl,
+            damping,
+        },
+        opts,
+        mass,
+        forcing,
+        ball_rates,
+        kinetic,
+        potential,
+        state,
+        template,
+    }
+}
+
+/// The coordinates of a Lagrangian system: the platform's (u_x, u_y, θ) then two per ball,
+/// their rates and accelerations, and the floor's velocity and acceleration.
+struct Coords {
+    q: Vec<Id>,
+    qd: Vec<Id>,
+    qdd: Vec<Id>,
+    vg: [Id; 2],
+    ag: [Id; 2],
+}
+
+/// Lagrange's equations of a system with coordinates `c`, energies T (`kinetic_full`, with
+/// the ball rates free), V and the Rayleigh function, and rolling constraints `ball_rates`,
+/// reduced to the platform: the multipliers eliminated, ṙ and r̈ substituted and the
+/// floor velocity dropped. Returns A (with A p̈ = b), b, and the map ṙ → constraint.
+fn reduce(
+    g: &mut Graph,
+    c: &Coords,
+    kinetic_full: Id,
+    potential: Id,
+    rayleigh: Id,
+    ball_rates: &[V2],
+) -> ([[Id; 3]; 3], [Id; 3], HashMap<Id, Id>) {
+    let (q, qd, qdd, vg, ag) = (&c.q, &c.qd, &c.qdd, c.vg, c.ag);
+    let n = ball_rates.len();
     // --- Lagrange's expressions for every coordinate
     let nq = q.len();
     let dt = |g: &mut Graph, e: Id| -> Id {
@@ -303,7 +500,7 @@ pub fn derive(opts: Options) -> Derived {
     let lagrange: Vec<Id> = (0..nq)
         .map(|k| {
             let p = g.diff(kinetic_full, qd[k]);
-            let dp = dt(&mut g, p);
+            let dp = dt(g, p);
             let tq = g.diff(kinetic_full, q[k]);
             let vq = g.diff(potential, q[k]);
             let fq = g.diff(rayleigh, qd[k]);
@@ -338,7 +535,7 @@ pub fn derive(opts: Options) -> Derived {
     let mut full_map = rate_map.clone();
     for i in 0..n {
         for cc in 0..2 {
-            let d = dt(&mut g, ball_rates[i][cc]);
+            let d = dt(g, ball_rates[i][cc]);
             let d = g.subst(d, &rate_map);
             full_map.insert(qdd[3 + 2 * i + cc], d);
         }
@@ -365,30 +562,7 @@ pub fn derive(opts: Options) -> Derived {
         g.neg(e)
     });
 
-    let mut energy_map = rate_map;
-    energy_map.insert(vg[0], zero);
-    energy_map.insert(vg[1], zero);
-    let kinetic = g.subst(kinetic_full, &energy_map);
-
-    let mut state = vec![q[0], q[1], q[2], qd[0], qd[1], qd[2]];
-    state.extend_from_slice(&q[3..]);
-    Derived {
-        g,
-        sym: Symbols {
-            q,
-            ag,
-            params,
-            bowl,
-            damping,
-        },
-        opts,
-        mass,
-        forcing,
-        ball_rates,
-        kinetic,
-        potential,
-        state,
-    }
+    (mass, forcing, rate_map)
 }
 
 fn symbol_node(g: &mut Graph, k: u32) -> Id {
@@ -668,5 +842,73 @@ mod tests {
             "{}",
             ev[0]
         );
+    }
+
+    /// A, b of the whole array are the platform's terms plus the template summed over the
+    /// bearings at their lane values.
+    #[test]
+    fn platform_plus_bearing_templates_is_the_whole_array() {
+        for (nc, balls) in [(1, false), (2, false), (3, false), (1, true), (2, true)] {
+            let d = derive(Options {
+                cabinets: nc,
+                ball_inertia: balls,
+            });
+            let n = 2 * (nc + 1);
+            let mut p = vec![705.0, 9.81, 0.05, 0.122, 0.57, 1.10];
+            p.extend((0..n).map(|i| 80.0 + 10.0 * i as f64));
+            if balls {
+                p.extend([1.5, 0.0254]);
+            }
+            let t = &d.template;
+            let whole: Vec<Id> = d.mass.iter().flatten().copied().chain(d.forcing).collect();
+            let platform: Vec<Id> = t
+                .platform_mass
+                .iter()
+                .flatten()
+                .copied()
+                .chain(t.platform_forcing)
+                .collect();
+            let bearing: Vec<Id> = t
+                .mass
+                .iter()
+                .flatten()
+                .copied()
+                .chain(t.forcing)
+                .chain(t.rates)
+                .collect();
+            for seed in 1..4 {
+                let x = state(nc, seed);
+                let ag = [0.8, -1.1];
+                let mut v = values(&d, &x, ag, &p);
+                let expect = d.g.eval(&whole, &v, &PaperBowl);
+                let mut sum = d.g.eval(&platform, &v, &PaperBowl);
+                for i in 0..n {
+                    let lane = d.g.eval(&d.template.lane_values[i], &v, &PaperBowl);
+                    for k in 0..4 {
+                        v[d.g.sym_index(t.lane[k]).unwrap() as usize] = lane[k];
+                    }
+                    for k in 0..2 {
+                        v[d.g.sym_index(t.r[k]).unwrap() as usize] = x[6 + 2 * i + k];
+                    }
+                    let b = d.g.eval(&bearing, &v, &PaperBowl);
+                    for k in 0..12 {
+                        sum[k] += b[k];
+                    }
+                    let rates = d.g.eval(&d.ball_rates[i], &v, &PaperBowl);
+                    assert!((rates[0] - b[12]).abs() < 1e-15 && (rates[1] - b[13]).abs() < 1e-15);
+                }
+                for k in 0..12 {
+                    assert!(
+                        (sum[k] - expect[k]).abs() < 1e-11 * (1.0 + expect[k].abs()),
+                        "N={nc} balls {balls} seed {seed} entry {k}: {} vs {}",
+                        sum[k],
+                        expect[k]
+                    );
+                }
+                if !balls {
+                    assert!(t.mass.iter().flatten().all(|e| d.g.is_zero(*e)));
+                }
+            }
+        }
     }
 }
