@@ -6,11 +6,12 @@
 //! the lip, moving and rotated), so the time criterion reports per iteration is the time of
 //! 96 calls; the throughput (`Throughput::Elements(96)`) is calls per second. The generic
 //! Jacobian is by dual numbers, one column per pass (the reference, not the fast path);
-//! `compiled-portable` is the compiled Jacobian without AVX2 (what `compiled` runs on CPUs
-//! without it).
+//! `compiled-portable` is the compiled rhs (Jacobian) without AVX2: the scalar code
+//! `compiled` runs on CPUs without it (with AVX2, `compiled` evaluates the rhs four bearings
+//! at a time in AVX2 lanes and runs the Jacobians' AVX2 copy).
 //!
-//! Groups `rhs/N=<N>` and `jacobian/N=<N>`, functions `compiled`, `generic` (and for the
-//! Jacobian `compiled-portable`):
+//! Groups `rhs/N=<N>` and `jacobian/N=<N>`, functions `compiled`, `compiled-portable` and
+//! `generic`:
 //!
 //! ```sh
 //! cargo bench --bench rhs
@@ -82,12 +83,13 @@ fn bench_jacobian<M: Model>(
     });
 }
 
-/// Both quantities for one N, compiled model `compiled` against the generic one; the
-/// Jacobian also by `portable`, the compiled code without AVX2 (what CPUs without it run).
+/// Both quantities for one N, compiled model `compiled` against the generic one; also by
+/// `portable_rhs` and `portable`, the compiled code without AVX2 (what CPUs without it run).
 fn bench_n<M: Model>(
     c: &mut Criterion,
     sys: &System,
     compiled: &M,
+    portable_rhs: impl Fn(&[f64], &mut [f64]),
     portable: impl Fn(&[f64], &mut [f64]),
 ) {
     let n = sys.cabinets;
@@ -99,6 +101,15 @@ fn bench_n<M: Model>(
     let mut g = c.benchmark_group(format!("rhs/N={n}"));
     configure(&mut g);
     bench_rhs(&mut g, "compiled", compiled, &states);
+    let mut dx = vec![0.0; compiled.n_states()];
+    g.bench_function("compiled-portable", |b| {
+        b.iter(|| {
+            for x in &states {
+                portable_rhs(black_box(x), &mut dx);
+                black_box(&dx);
+            }
+        })
+    });
     bench_rhs(&mut g, "generic", &generic, &states);
     g.finish();
 
@@ -124,10 +135,13 @@ fn models(c: &mut Criterion) {
     macro_rules! bench {
         ($model:ty, $n:expr) => {{
             let m = <$model>::new(&sys($n)).expect(valid);
+            let r = |x: &[f64], dx: &mut [f64]| {
+                m.rhs_portable(x.try_into().unwrap(), AG, dx.try_into().unwrap())
+            };
             let p = |x: &[f64], js: &mut [f64]| {
                 m.jacobian_portable(x.try_into().unwrap(), AG, js.try_into().unwrap())
             };
-            bench_n(c, &sys($n), &m, p);
+            bench_n(c, &sys($n), &m, r, p);
         }};
     }
     bench!(Compiled1, 1);

@@ -29,13 +29,16 @@ pub enum Command {
 ///
 /// Prints nanoseconds per call (`compiled_rhs_ns`, `generic_rhs_ns`, `compiled_jacobian_ns`,
 /// `generic_jacobian_ns`; the generic Jacobian is by dual numbers, one column per pass) and
-/// their ratios, and `compiled_jacobian_code`: `avx2` where the CPU runs the compiled
-/// Jacobians' AVX2 copy, else `portable`. States are spread over the spherical centre, the cone and the lip.
+/// their ratios; `compiled_rhs_code` and `compiled_jacobian_code`: `avx2` where the CPU runs
+/// the compiled rhs in AVX2 lanes and the Jacobians' AVX2 copy, else `portable`; and
+/// `compiled_portable_rhs_ns`, the compiled scalar rhs (what CPUs without AVX2 run), timed
+/// alongside. States are spread over the spherical centre, the cone and the lip.
 ///
 /// Also `bowl_kernel_floor_ns`: the time of only the bowl gradients every exact rhs must
 /// evaluate (k(ρ) = η'(r)/r at the 2n ball–bowl contacts, each a square root and a
-/// division, plus one `sin_cos` of θ), on the same states; `generic_rhs_ns` over it bounds
-/// the speed-up any implementation of the same physics can reach.
+/// division, plus one `sin_cos` of θ), one contact at a time, on the same states;
+/// `generic_rhs_ns` over it (`scalar_rhs_speedup_bound`) bounds the speed-up of any scalar
+/// implementation of the same physics (the AVX2 lanes take four contacts at a time).
 #[derive(clap::Args, Debug)]
 pub struct RhsArgs {
     #[command(flatten)]
@@ -136,6 +139,34 @@ fn kernel_floor(geom: &ris_core::Geometry, states: &[Vec<f64>], seconds: f64) ->
     })
 }
 
+/// ns per call of the compiled model's scalar rhs, and whether its `rhs` runs the AVX2
+/// lanes (`None` without a compiled model for N).
+fn portable_rhs(
+    sys: &ris_core::System,
+    states: &[Vec<f64>],
+    seconds: f64,
+) -> Result<Option<(f64, bool)>> {
+    use ris_core::model::compiled::{Compiled1, Compiled2, Compiled4, Compiled8};
+    macro_rules! time {
+        ($model:ty) => {{
+            let m = <$model>::new(sys)?;
+            let mut dx = [0.0; <$model>::N_STATES];
+            let ns = time_per_call(states, seconds, |x| {
+                m.rhs_portable(x.try_into().expect("state length"), [0.7, -0.4], &mut dx);
+                black_box(&dx);
+            });
+            Some((ns, m.rhs_uses_avx2()))
+        }};
+    }
+    Ok(match sys.cabinets {
+        1 => time!(Compiled1),
+        2 => time!(Compiled2),
+        4 => time!(Compiled4),
+        8 => time!(Compiled8),
+        _ => None,
+    })
+}
+
 /// Which copy of the compiled Jacobians this CPU runs.
 fn jacobian_code() -> &'static str {
     #[cfg(target_arch = "x86_64")]
@@ -161,6 +192,10 @@ fn rhs(a: RhsArgs) -> Result<()> {
         None
     };
     let (c_rhs, c_jac) = compiled.map_or((None, None), |(r, j, _)| (Some(r), Some(j)));
+    let (portable_rhs, rhs_code) = match portable_rhs(&sys, &states, a.seconds)? {
+        Some((ns, avx2)) => (Some(ns), Some(if avx2 { "avx2" } else { "portable" })),
+        None => (None, None),
+    };
     let out = json!({
         "cabinets": sys.cabinets,
         "n_states": geom.n_states(),
@@ -172,9 +207,11 @@ fn rhs(a: RhsArgs) -> Result<()> {
         "jacobian_speedup": c_jac.map(|c| g_jac / c),
         "compiled_jacobian_in_rhs_calls": c_jac.zip(c_rhs).map(|(j, r)| j / r),
         "generic_jacobian": "dual numbers, one column per pass",
+        "compiled_rhs_code": rhs_code,
+        "compiled_portable_rhs_ns": portable_rhs,
         "compiled_jacobian_code": jacobian_code(),
         "bowl_kernel_floor_ns": floor,
-        "rhs_speedup_bound": g_rhs / floor,
+        "scalar_rhs_speedup_bound": g_rhs / floor,
         "states": states.len(),
     });
     out!("{out}");

@@ -228,8 +228,8 @@ fn massless_balls_give_the_plain_model_exactly() {
     assert!(Plain3::new(&system(3, 1.0)).is_err());
 }
 
-/// The AVX2 lane code (`rhs`, where the CPU has AVX2) and the scalar code agree with
-/// massive balls, whose mass-matrix terms are summed over the lanes (and masked out of the
+/// The AVX2 lane code (`rhs` and `jacobian`, where the CPU has AVX2) and the scalar code
+/// agree with massive balls, whose mass-matrix terms are summed over the lanes (and masked out of the
 /// half group's padding lanes for N = 2).
 macro_rules! lanes_agree {
     ($model:ty, $n:expr) => {{
@@ -253,6 +253,23 @@ macro_rules! lanes_agree {
                     .zip(&b)
                     .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
                 assert!(d <= 1e-13 * max_abs(&b), "N = {}: {d:e}", $n);
+                // the state Jacobian too, column by column
+                let ns = x.len();
+                let mut jac = ris_core::nalgebra::DMatrix::zeros(ns, ns);
+                let mut js = vec![0.0; ns * ns];
+                m.jacobian(&x, ag, &mut jac);
+                m.jacobian_portable(
+                    x.as_slice().try_into().unwrap(),
+                    ag,
+                    js.as_mut_slice().try_into().unwrap(),
+                );
+                for (p, q) in jac.as_slice().chunks(ns).zip(js.chunks(ns)) {
+                    let d = p
+                        .iter()
+                        .zip(q)
+                        .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()));
+                    assert!(d <= 1e-11 * max_abs(q).max(1e-300), "N = {}: {d:e}", $n);
+                }
             }
         }
     }};

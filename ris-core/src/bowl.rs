@@ -384,6 +384,48 @@ impl BowlKernel {
         let num = _mm256_blendv_pd(cone, _mm256_set1_pd(1.0), sphere);
         _mm256_div_pd(num, root)
     }
+
+    /// (k(ρ), dk/dρ) in four lanes, sharing the square root: k as [`Self::k_avx2`] (the
+    /// same bits as [`Self::k`]); dk/dρ = ½k/(R² − ρ) on the sphere and (η'' − k)/(2ρ)
+    /// elsewhere (η'' = 0 on the cone), equal to [`Self::dk_drho`] to rounding.
+    ///
+    /// # Safety
+    /// As [`Self::k_avx2`].
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub fn k_dk_avx2(
+        &self,
+        rho: core::arch::x86_64::__m256d,
+    ) -> (core::arch::x86_64::__m256d, core::arch::x86_64::__m256d) {
+        use core::arch::x86_64::*;
+        let sphere = _mm256_cmp_pd::<_CMP_LE_OQ>(rho, _mm256_set1_pd(self.r1_sq));
+        let arg = _mm256_blendv_pd(rho, _mm256_sub_pd(_mm256_set1_pd(self.r_sq), rho), sphere);
+        let root = _mm256_sqrt_pd(arg);
+        let beyond = _mm256_sub_pd(root, _mm256_set1_pd(self.bowl.lip_radius));
+        let d = _mm256_max_pd(beyond, _mm256_setzero_pd());
+        let (excess, curvature) = match self.bowl.lip {
+            Lip::Linear { slope } => {
+                let inside = _mm256_cmp_pd::<_CMP_GT_OQ>(beyond, _mm256_setzero_pd());
+                let s = _mm256_set1_pd(slope);
+                (_mm256_mul_pd(s, d), _mm256_and_pd(inside, s))
+            }
+            Lip::Hertz { k } => {
+                let sd = _mm256_sqrt_pd(d);
+                (
+                    _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(k), d), sd),
+                    _mm256_mul_pd(_mm256_set1_pd(1.5 * k), sd),
+                )
+            }
+        };
+        let cone = _mm256_add_pd(_mm256_set1_pd(self.bowl.slope), excess);
+        let num = _mm256_blendv_pd(cone, _mm256_set1_pd(1.0), sphere);
+        let kv = _mm256_div_pd(num, root);
+        let half = _mm256_set1_pd(0.5);
+        let off_sphere = _mm256_mul_pd(_mm256_sub_pd(curvature, kv), half);
+        let dnum = _mm256_blendv_pd(off_sphere, _mm256_mul_pd(half, kv), sphere);
+        // arg is R² − ρ on the sphere and ρ elsewhere: the denominator of both forms
+        (kv, _mm256_div_pd(dnum, arg))
+    }
 }
 
 #[cfg(test)]
@@ -574,8 +616,22 @@ mod tests {
                     let v = _mm256_loadu_pd(quad.as_ptr());
                     _mm256_storeu_pd(out.as_mut_ptr(), kern.k_avx2(v));
                 }
-                for (r, k) in quad.iter().zip(out) {
+                let (mut k2, mut dk) = ([0.0f64; 4], [0.0f64; 4]);
+                // SAFETY: as above
+                unsafe {
+                    let (a, b) = kern.k_dk_avx2(_mm256_loadu_pd(quad.as_ptr()));
+                    _mm256_storeu_pd(k2.as_mut_ptr(), a);
+                    _mm256_storeu_pd(dk.as_mut_ptr(), b);
+                }
+                for (l, (r, k)) in quad.iter().zip(out).enumerate() {
                     assert_eq!(k.to_bits(), kern.k(*r).to_bits(), "ρ = {r}, {lip:?}");
+                    assert_eq!(k2[l].to_bits(), k.to_bits());
+                    let want = kern.dk_drho(*r);
+                    assert!(
+                        (dk[l] - want).abs() <= 1e-14 * want.abs(),
+                        "ρ = {r}: {} vs {want}",
+                        dk[l]
+                    );
                 }
             }
         }

@@ -34,8 +34,8 @@ pub struct Sizes {
     pub precomputed: usize,
     /// Structurally nonzero entries of ∂f/∂x.
     pub jacobian_nonzeros: usize,
-    /// `let` bindings in one group of four bearings of the AVX2 rhs.
-    pub lane_group_lets: usize,
+    /// `let` bindings in one group of four bearings of the AVX2 rhs and Jacobian.
+    pub lane_group_lets: (usize, usize),
 }
 
 /// What the emitter needs to know about symbols.
@@ -330,18 +330,31 @@ fn dispatched(
     (ns, cols): (usize, usize),
     shape_msg: &str,
     body: TokenStream,
+    lanes: bool,
 ) -> TokenStream {
     let fixed = format_ident!("{base}_fixed");
     let avx2 = format_ident!("{base}_avx2");
     let portable = format_ident!("{base}_portable");
     let out = format_ident!("{}", if base == "jacobian" { "js" } else { "os" });
     let portable_doc = format!("[`Self::{fixed}`] for any CPU (column-major into `{out}`).");
+    let lanes_fn = format_ident!("{base}_lanes");
+    let (avx2_body, avx2_doc) = if lanes {
+        (
+            quote!(self.#lanes_fn(x, ag, #out);),
+            "On x86-64 CPUs with AVX2 this runs the lane code, the bearings four at a time in AVX2 \
+             lanes (equal to the portable code to rounding).",
+        )
+    } else {
+        (
+            quote!(self.#portable(x, ag, #out);),
+            "On x86-64 CPUs with AVX2 this runs a copy of the same code compiled for AVX2 \
+             (identical results: no fused multiply-adds, only the instruction encoding differs).",
+        )
+    };
     quote! {
         #[doc = #doc]
         ///
-        /// On x86-64 CPUs with AVX2 this runs a copy of the same code compiled for AVX2
-        /// (identical results: no fused multiply-adds, only the instruction encoding
-        /// differs), which is about twice as fast for the largest N.
+        #[doc = #avx2_doc]
         #[allow(unsafe_code)]
         pub fn #fixed(&self, x: &[f64; #ns], ag: [f64; 2], m: &mut ::ris_core::nalgebra::DMatrix<f64>) {
             assert_eq!(m.shape(), (#ns, #cols), #shape_msg);
@@ -360,7 +373,7 @@ fn dispatched(
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
         fn #avx2(&self, x: &[f64; #ns], ag: [f64; 2], #out: &mut [f64; #ns * #cols]) {
-            self.#portable(x, ag, #out);
+            #avx2_body
         }
 
         #[doc = #portable_doc]
@@ -712,6 +725,7 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             js[2 + 5 * #ns] = 1.0;
             #(#jac_cols)*
         },
+        true,
     );
     let pj_fns = dispatched(
         "param_jacobian",
@@ -727,6 +741,7 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             os.fill(0.0);
             #(#pj_cols)*
         },
+        false,
     );
     let crate::lanes::LaneCode {
         field_type: lane_field,

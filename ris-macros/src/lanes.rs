@@ -35,10 +35,15 @@ enum Mode {
 struct Emitter<'a> {
     g: &'a Graph,
     mode: Mode,
+    /// Sums and products read through other children (their parameter-only part as one
+    /// value).
+    splits: &'a HashMap<Id, Vec<Id>>,
     names: HashMap<Id, TokenStream>,
     /// Nodes read from outside rather than computed here.
     bound: HashSet<Id>,
     stmts: Vec<TokenStream>,
+    /// Compute k(ρ) and dk/dρ together (one square root), for the Jacobian.
+    fuse: bool,
 }
 
 fn lit(v: f64) -> TokenStream {
@@ -48,13 +53,15 @@ fn lit(v: f64) -> TokenStream {
 }
 
 impl<'a> Emitter<'a> {
-    fn new(g: &'a Graph, mode: Mode) -> Self {
+    fn new(g: &'a Graph, mode: Mode, splits: &'a HashMap<Id, Vec<Id>>) -> Self {
         Self {
             g,
             mode,
+            splits,
             names: HashMap::new(),
             bound: HashSet::new(),
             stmts: Vec::new(),
+            fuse: false,
         }
     }
 
@@ -81,10 +88,32 @@ impl<'a> Emitter<'a> {
                     continue;
                 }
                 stack.push((id, true));
-                stack.extend(self.g.children(id).into_iter().map(|c| (c, false)));
+                stack.extend(self.operands(id).into_iter().map(|c| (c, false)));
             }
         }
         for id in order {
+            if self.names.contains_key(&id) {
+                continue;
+            }
+            if let (true, &Node::Prim(p @ (Prim::K | Prim::DkDrho), a)) =
+                (self.fuse, self.g.node(id))
+            {
+                let partner = |q| self.g.find(&Node::Prim(q, a));
+                let (k, dk) = match p {
+                    Prim::K => (Some(id), partner(Prim::DkDrho)),
+                    _ => (partner(Prim::K), Some(id)),
+                };
+                let av = self.get(a);
+                let (kn, dn) = (format_ident!("k{}", a), format_ident!("dk{}", a));
+                self.stmts
+                    .push(quote!(let (#kn, #dn) = kern.k_dk_avx2(#av);));
+                for (node, name) in [(k, kn), (dk, dn)] {
+                    if let Some(node) = node {
+                        self.names.insert(node, quote!(#name));
+                    }
+                }
+                continue;
+            }
             let e = self.expr(id);
             let name = format_ident!("v{}", id);
             self.stmts.push(quote!(let #name = #e;));
@@ -145,6 +174,90 @@ impl<'a> Emitter<'a> {
         self.product(items).expect("positive power")
     }
 
+    /// The children of `id` (through its split), or of a sum, the factors of its negated
+    /// products, which it subtracts.
+    fn children(&self, id: Id) -> Vec<Id> {
+        self.splits
+            .get(&id)
+            .cloned()
+            .unwrap_or_else(|| self.g.children(id))
+    }
+
+    /// What emitting `id` reads.
+    fn operands(&self, id: Id) -> Vec<Id> {
+        let children = self.children(id);
+        if !matches!(self.g.node(id), Node::Add(_)) {
+            return children;
+        }
+        let mut out = Vec::new();
+        for c in children {
+            match self.is_negated(c) {
+                true => out.extend(self.children(c)),
+                false => out.push(c),
+            }
+        }
+        out
+    }
+
+    /// Whether `id` is a product with a negative coefficient computed here (not read).
+    fn is_negated(&self, id: Id) -> bool {
+        if self.bound.contains(&id) || !matches!(self.g.node(id), Node::Mul(_)) {
+            return false;
+        }
+        let children = self.children(id);
+        let coef: f64 = children
+            .iter()
+            .filter_map(|f| self.g.as_const(*f))
+            .product();
+        coef < 0.0 && children.iter().any(|f| self.g.as_const(*f).is_none())
+    }
+
+    /// A negated product (see [`Self::is_negated`]) as its positive value.
+    fn negated(&self, id: Id) -> Option<TokenStream> {
+        self.is_negated(id).then(|| {
+            let (coef, num, den) = self.factors(id);
+            self.quotient(-coef, num, den)
+        })
+    }
+
+    /// A product as its coefficient, numerator values and denominator values.
+    fn factors(&self, id: Id) -> (f64, Vec<TokenStream>, Vec<TokenStream>) {
+        let mut coef = 1.0;
+        let (mut num, mut den) = (Vec::new(), Vec::new());
+        for f in self.children(id) {
+            match self.g.node(f) {
+                Node::Const(b) => coef *= f64::from_bits(*b),
+                Node::Pow(b, k) if *k < 0 && !self.bound.contains(&f) => {
+                    den.push(self.power(self.get(*b), -k))
+                }
+                _ => num.push(self.get(f)),
+            }
+        }
+        (coef, num, den)
+    }
+
+    /// coef · Π num / Π den.
+    fn quotient(&self, coef: f64, mut num: Vec<TokenStream>, den: Vec<TokenStream>) -> TokenStream {
+        if coef == -1.0 && !num.is_empty() {
+            let p = self.product(num).expect("factors");
+            num = vec![self.neg(p)];
+        } else if coef != 1.0 || num.is_empty() {
+            num.insert(0, self.get_const(coef));
+        }
+        let num = self.product(num).expect("factors");
+        match self.product(den) {
+            Some(d) => self.div(num, d),
+            None => num,
+        }
+    }
+
+    fn sub(&self, a: TokenStream, b: TokenStream) -> TokenStream {
+        match self.mode {
+            Mode::Scalar => quote!((#a - #b)),
+            Mode::Lanes => quote!(_mm256_sub_pd(#a, #b)),
+        }
+    }
+
     /// The expression of one node from its children's values.
     fn expr(&self, id: Id) -> TokenStream {
         let g = self.g;
@@ -154,34 +267,24 @@ impl<'a> Emitter<'a> {
                 "lane code: symbol `{}` is not bound",
                 g.symbols[*k as usize].name
             ),
-            Node::Add(ts) => ts
-                .iter()
-                .map(|t| self.get(*t))
-                .reduce(|a, b| self.add(a, b))
-                .expect("a sum has terms"),
-            Node::Mul(fs) => {
-                let mut coef = 1.0;
-                let (mut num, mut den) = (Vec::new(), Vec::new());
-                for f in fs.iter() {
-                    match g.node(*f) {
-                        Node::Const(b) => coef *= f64::from_bits(*b),
-                        Node::Pow(b, k) if *k < 0 && !self.bound.contains(f) => {
-                            den.push(self.power(self.get(*b), -k))
-                        }
-                        _ => num.push(self.get(*f)),
+            Node::Add(_) => {
+                let (mut plus, mut minus) = (Vec::new(), Vec::new());
+                for t in self.children(id) {
+                    match self.negated(t) {
+                        Some(v) => minus.push(v),
+                        None => plus.push(self.get(t)),
                     }
                 }
-                if coef == -1.0 && !num.is_empty() {
-                    let p = self.product(num).expect("factors");
-                    num = vec![self.neg(p)];
-                } else if coef != 1.0 || num.is_empty() {
-                    num.insert(0, self.get_const(coef));
-                }
-                let num = self.product(num).expect("factors");
-                match self.product(den) {
-                    Some(d) => self.div(num, d),
-                    None => num,
-                }
+                let first = match plus.is_empty() {
+                    true => self.neg(minus.remove(0)),
+                    false => plus.remove(0),
+                };
+                let sum = plus.into_iter().fold(first, |a, b| self.add(a, b));
+                minus.into_iter().fold(sum, |a, b| self.sub(a, b))
+            }
+            Node::Mul(_) => {
+                let (coef, num, den) = self.factors(id);
+                self.quotient(coef, num, den)
             }
             Node::Pow(b, k) => {
                 let p = self.power(self.get(*b), k.abs());
@@ -233,23 +336,33 @@ impl<'a> Emitter<'a> {
 /// The upper triangle of the 3×3 mass matrix, row-major.
 const UPPER: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
 
+/// The position of A_kl (either triangle) in [`UPPER`].
+fn upper(k: usize, l: usize) -> usize {
+    UPPER
+        .iter()
+        .position(|e| *e == (k.min(l), k.max(l)))
+        .expect("upper triangle")
+}
+
 /// What the lane code adds to a model.
 pub struct LaneCode {
     /// `lanes: [[f64; 4]; K]`, the struct field's type.
     pub field_type: TokenStream,
-    /// Associated functions computing the field from `params`, and the AVX2 rhs method
-    /// `rhs_avx2(&self, x, ag, dx)`.
+    /// Associated functions computing the field from `params`, the AVX2 rhs method
+    /// `rhs_avx2(&self, x, ag, dx)` and the AVX2 state Jacobian
+    /// `jacobian_lanes(&self, x, ag, js)`.
     pub items: TokenStream,
-    /// `let` bindings in one group's code.
-    pub group_lets: usize,
+    /// `let` bindings in one group's code (rhs, Jacobian).
+    pub group_lets: (usize, usize),
 }
 
 /// The lane code of a derived model with `ns` states.
-pub fn generate(d: &Derived, ns: usize) -> LaneCode {
-    let g = &d.g;
-    let t = &d.template;
+pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
+    let t = d.template.clone();
     let n = d.bearings();
     let np = d.sym.params.len();
+    let pvars: Vec<Id> = d.state[..6].to_vec();
+    let g = &mut d.g;
 
     // groups of bearings; a lane's bearing or None for padding
     let groups: Vec<[Option<usize>; WIDTH]> = (0..n.div_ceil(WIDTH))
@@ -260,11 +373,16 @@ pub fn generate(d: &Derived, ns: usize) -> LaneCode {
         })
         .collect();
 
-    // the template's roots: nonzero parts of A (upper triangle) and b, and the rates
-    let sums: Vec<(usize, Id)> = UPPER
+    // the template's entries E = (A_00, A_01, A_02, A_11, A_12, A_22, b_0, b_1, b_2): the
+    // nonzero ones are summed over the lanes
+    let entries: Vec<Id> = UPPER
         .iter()
         .map(|(a, b)| t.mass[*a][*b])
         .chain(t.forcing)
+        .collect();
+    let sums: Vec<(usize, Id)> = entries
+        .iter()
+        .copied()
         .enumerate()
         .filter(|(_, id)| !g.is_zero(*id))
         .collect();
@@ -273,9 +391,32 @@ pub fn generate(d: &Derived, ns: usize) -> LaneCode {
         .map(|(a, b)| t.platform_mass[*a][*b])
         .chain(t.platform_forcing)
         .collect();
-    let mut roots: Vec<Id> = sums.iter().map(|(_, id)| *id).collect();
-    roots.extend(t.rates);
-    roots.extend(&platform);
+    // their derivatives by the platform's state (6) and the bearing's ball (2)
+    let vars: Vec<Id> = pvars.iter().copied().chain(t.r).collect();
+    let d_sums: Vec<Vec<Id>> = sums
+        .iter()
+        .map(|(_, e)| vars.iter().map(|v| g.diff(*e, *v)).collect())
+        .collect();
+    let d_rates: Vec<Vec<Id>> = t
+        .rates
+        .iter()
+        .map(|r| vars.iter().map(|v| g.diff(*r, *v)).collect())
+        .collect();
+    let d_platform: Vec<Vec<Id>> = platform
+        .iter()
+        .map(|e| pvars.iter().map(|v| g.diff(*e, *v)).collect())
+        .collect();
+
+    let mut rhs_roots: Vec<Id> = sums.iter().map(|(_, id)| *id).collect();
+    rhs_roots.extend(t.rates);
+    let mut jac_roots: Vec<Id> = sums.iter().map(|(_, id)| *id).collect();
+    jac_roots.extend(d_sums.iter().flatten());
+    jac_roots.extend(d_rates.iter().flatten());
+    let mut platform_jac_roots = platform.clone();
+    platform_jac_roots.extend(d_platform.iter().flatten());
+    let mut roots = rhs_roots.clone();
+    roots.extend(&jac_roots);
+    roots.extend(&platform_jac_roots);
 
     // inputs of the lane code: the platform's state, the floor, the ball, sin θ and cos θ
     let th = d.state[2];
@@ -306,11 +447,49 @@ pub fn generate(d: &Derived, ns: usize) -> LaneCode {
             || (!input_ids.contains(id) && g.children(*id).iter().any(|c| dynamic[c]));
         dynamic.insert(*id, dy);
     }
+    // the parameter-only part of a dynamic product or sum becomes one value (a static);
+    // a product keeps its sign apart, so that a sum can subtract it
+    let mut splits: HashMap<Id, Vec<Id>> = HashMap::new();
+    for id in &order {
+        if !dynamic[id] || input_ids.contains(id) {
+            continue;
+        }
+        match g.node(*id).clone() {
+            Node::Mul(fs) => {
+                let (p, rest): (Vec<Id>, Vec<Id>) = fs.iter().partition(|f| !dynamic[*f]);
+                let coef: f64 = p.iter().filter_map(|f| g.as_const(*f)).product();
+                let mut part: Vec<Id> =
+                    p.into_iter().filter(|f| g.as_const(*f).is_none()).collect();
+                if part.len() >= 2 || (part.len() == 1 && coef.abs() != 1.0) {
+                    if coef.abs() != 1.0 {
+                        part.push(g.cst(coef.abs()));
+                    }
+                    let mut children = vec![g.mul(part)];
+                    if coef < 0.0 {
+                        children.push(g.cst(-1.0));
+                    }
+                    children.extend(rest);
+                    splits.insert(*id, children);
+                }
+            }
+            Node::Add(ts) => {
+                let (p, rest): (Vec<Id>, Vec<Id>) = ts.iter().partition(|t| !dynamic[*t]);
+                if p.len() >= 2 {
+                    let mut children = vec![g.add(p)];
+                    children.extend(rest);
+                    splits.insert(*id, children);
+                }
+            }
+            _ => {}
+        }
+    }
+    let g = &*g;
+    let children_of = |id: Id| splits.get(&id).cloned().unwrap_or_else(|| g.children(id));
+    let is_static = |c: &Id| !dynamic.get(c).copied().unwrap_or(false) && g.as_const(*c).is_none();
     let mut statics = BTreeSet::new();
     for id in &order {
-        let is_static = |c: &Id| !dynamic[c] && g.as_const(*c).is_none();
         if dynamic[id] && !input_ids.contains(id) {
-            statics.extend(g.children(*id).iter().filter(|c| is_static(c)));
+            statics.extend(children_of(*id).into_iter().filter(|c| is_static(c)));
         }
         if roots.contains(id) && is_static(id) {
             statics.insert(*id);
@@ -320,7 +499,8 @@ pub fn generate(d: &Derived, ns: usize) -> LaneCode {
     let nk = statics.len();
 
     // --- construction: each bearing's lane symbols, then the statics per bearing
-    let mut em = Emitter::new(g, Mode::Scalar);
+    let no_splits = HashMap::new();
+    let mut em = Emitter::new(g, Mode::Scalar, &no_splits);
     for (k, p) in d.sym.params.iter().enumerate() {
         em.bind(*p, quote!(params[#k]));
     }
@@ -336,7 +516,7 @@ pub fn generate(d: &Derived, ns: usize) -> LaneCode {
         .collect();
     let lane_lets = em.stmts;
 
-    let mut em = Emitter::new(g, Mode::Scalar);
+    let mut em = Emitter::new(g, Mode::Scalar, &no_splits);
     for (k, p) in d.sym.params.iter().enumerate() {
         em.bind(*p, quote!(params[#k]));
     }
@@ -363,14 +543,20 @@ pub fn generate(d: &Derived, ns: usize) -> LaneCode {
         })
         .collect();
 
-    // --- the lanes: one block per group
-    let bind_inputs = |em: &mut Emitter| {
+    // --- shared pieces of the two functions
+    let new_emitter = |gi: Option<usize>, fuse: bool| -> (Emitter, Vec<TokenStream>) {
+        let mut em = Emitter::new(g, Mode::Lanes, &splits);
+        em.fuse = fuse;
         for (id, v) in &inputs {
             em.bind(*id, v.clone());
         }
-    };
-    let load_statics = |em: &mut Emitter, group: usize| -> Vec<TokenStream> {
-        statics
+        if gi.is_some() {
+            em.bind(ball[0], quote!(rx));
+            em.bind(ball[1], quote!(ry));
+        }
+        // the platform's terms read the statics of group 0 (every lane holds a bearing)
+        let group = gi.unwrap_or(0);
+        let loads = statics
             .iter()
             .enumerate()
             .map(|(k, id)| {
@@ -379,96 +565,41 @@ pub fn generate(d: &Derived, ns: usize) -> LaneCode {
                 em.bind(*id, quote!(#name));
                 quote!(let #name = load(&lanes[#slot]);)
             })
-            .collect()
+            .collect();
+        (em, loads)
     };
-    let accumulators: Vec<proc_macro2::Ident> = sums
-        .iter()
-        .map(|(k, _)| format_ident!("acc{}", k))
-        .collect();
-    let mut blocks = Vec::new();
-    let mut group_lets = 0;
-    for (gi, lanes) in groups.iter().enumerate() {
-        let full = lanes.iter().all(Option::is_some);
+    // `acc = acc ± v` (a negated value subtracted), masked to the valid lanes of a half group
+    let accumulate = |em: &Emitter, acc: &proc_macro2::Ident, id: Id, full: bool| {
+        let (v, op) = match em.negated(id) {
+            Some(v) => (v, quote!(_mm256_sub_pd)),
+            None => (em.get(id), quote!(_mm256_add_pd)),
+        };
+        if full {
+            quote!(#acc = #op(#acc, #v);)
+        } else {
+            // the padding lanes' values are masked out, whatever they are
+            quote!(#acc = #op(#acc, _mm256_and_pd(#v, pair_mask));)
+        }
+    };
+    let ball_loads = |gi: usize, full: bool| {
         let at = 6 + 2 * WIDTH * gi;
-        let mut em = Emitter::new(g, Mode::Lanes);
-        bind_inputs(&mut em);
-        em.bind(ball[0], quote!(rx));
-        em.bind(ball[1], quote!(ry));
-        let loads = load_statics(&mut em, gi);
-        em.emit(&roots[..sums.len() + 2]);
-        group_lets = group_lets.max(em.stmts.len());
         let hi = if full {
             let at = at + WIDTH;
             quote!(load(&x[#at..#at + 4]))
         } else {
             quote!(_mm256_setzero_pd())
         };
-        let adds: Vec<TokenStream> = sums
-            .iter()
-            .zip(&accumulators)
-            .map(|((_, id), acc)| {
-                let v = em.get(*id);
-                if full {
-                    quote!(#acc = _mm256_add_pd(#acc, #v);)
-                } else {
-                    // the padding lanes' values are masked out, whatever they are
-                    quote!(#acc = _mm256_add_pd(#acc, _mm256_and_pd(#v, pair_mask));)
-                }
-            })
-            .collect();
-        let (rate_x, rate_y) = (em.get(t.rates[0]), em.get(t.rates[1]));
-        let hi_store = if full {
-            let at = at + WIDTH;
-            quote!(store(&mut dx[#at..#at + 4], _mm256_unpackhi_pd(rate_x, rate_y));)
-        } else {
-            quote!()
-        };
-        let stmts = &em.stmts;
-        blocks.push(quote! {
-            {
-                let lo = load(&x[#at..#at + 4]);
-                let hi = #hi;
-                let rx = _mm256_unpacklo_pd(lo, hi);
-                let ry = _mm256_unpackhi_pd(lo, hi);
-                #(#loads)*
-                #(#stmts)*
-                #(#adds)*
-                let (rate_x, rate_y) = (#rate_x, #rate_y);
-                store(&mut dx[#at..#at + 4], _mm256_unpacklo_pd(rate_x, rate_y));
-                #hi_store
-            }
-        });
-    }
-
-    // --- the platform's terms (the statics of group 0: every lane holds a bearing)
-    let mut em = Emitter::new(g, Mode::Lanes);
-    bind_inputs(&mut em);
-    let loads = load_statics(&mut em, 0);
-    em.emit(&platform);
-    let platform_values: Vec<TokenStream> = platform
+        quote! {
+            let lo = load(&x[#at..#at + 4]);
+            let hi = #hi;
+            let rx = _mm256_unpacklo_pd(lo, hi);
+            let ry = _mm256_unpackhi_pd(lo, hi);
+        }
+    };
+    let accumulators: Vec<proc_macro2::Ident> = sums
         .iter()
-        .map(|id| {
-            let v = em.get(*id);
-            quote!(_mm256_cvtsd_f64(#v))
-        })
+        .map(|(k, _)| format_ident!("acc{}", k))
         .collect();
-    let platform_stmts = &em.stmts;
-    let totals: Vec<TokenStream> = (0..9)
-        .map(|k| {
-            let p = &platform_values[k];
-            match sums.iter().position(|(j, _)| *j == k) {
-                Some(i) => {
-                    let acc = &accumulators[i];
-                    quote!(#p + hsum(#acc))
-                }
-                None => p.clone(),
-            }
-        })
-        .collect();
-    let (m00, m01, m02, m11, m12, m22) = (
-        &totals[0], &totals[1], &totals[2], &totals[3], &totals[4], &totals[5],
-    );
-    let (f0, f1, f2) = (&totals[6], &totals[7], &totals[8]);
     let zeroed: Vec<TokenStream> = accumulators
         .iter()
         .map(|a| quote!(let mut #a = _mm256_setzero_pd();))
@@ -479,6 +610,288 @@ pub fn generate(d: &Derived, ns: usize) -> LaneCode {
     } else {
         quote!()
     };
+    // A and b: the platform's terms plus the lane sums
+    let totals = |values: &[TokenStream]| -> Vec<TokenStream> {
+        (0..9)
+            .map(|k| {
+                let p = &values[k];
+                match sums.iter().position(|(j, _)| *j == k) {
+                    Some(i) => {
+                        let acc = &accumulators[i];
+                        quote!(#p + hsum(#acc))
+                    }
+                    None => p.clone(),
+                }
+            })
+            .collect()
+    };
+    let factor_and_solve = |tot: &[TokenStream]| {
+        let (m00, m01, m02, m11, m12, m22) = (&tot[0], &tot[1], &tot[2], &tot[3], &tot[4], &tot[5]);
+        let (f0, f1, f2) = (&tot[6], &tot[7], &tot[8]);
+        quote! {
+            let lu = ::ris_core::linalg::Spd3::factor([[#m00, #m01, #m02], [#m01, #m11, #m12], [#m02, #m12, #m22]]);
+            let acc = lu.solve([#f0, #f1, #f2]);
+        }
+    };
+    let lane0 = |em: &Emitter, id: Id| {
+        let v = em.get(id);
+        quote!(_mm256_cvtsd_f64(#v))
+    };
+
+    // --- the rhs: one block per group
+    let mut blocks = Vec::new();
+    let mut rhs_lets = 0;
+    for (gi, lanes) in groups.iter().enumerate() {
+        let full = lanes.iter().all(Option::is_some);
+        let at = 6 + 2 * WIDTH * gi;
+        let (mut em, loads) = new_emitter(Some(gi), false);
+        em.emit(&rhs_roots);
+        rhs_lets = rhs_lets.max(em.stmts.len());
+        let adds: Vec<TokenStream> = sums
+            .iter()
+            .zip(&accumulators)
+            .map(|((_, id), acc)| accumulate(&em, acc, *id, full))
+            .collect();
+        let (rate_x, rate_y) = (em.get(t.rates[0]), em.get(t.rates[1]));
+        let hi_store = if full {
+            let at = at + WIDTH;
+            quote!(store(&mut dx[#at..#at + 4], _mm256_unpackhi_pd(rate_x, rate_y));)
+        } else {
+            quote!()
+        };
+        let stmts = &em.stmts;
+        let balls = ball_loads(gi, full);
+        blocks.push(quote! {
+            {
+                #balls
+                #(#loads)*
+                #(#stmts)*
+                #(#adds)*
+                let (rate_x, rate_y) = (#rate_x, #rate_y);
+                store(&mut dx[#at..#at + 4], _mm256_unpacklo_pd(rate_x, rate_y));
+                #hi_store
+            }
+        });
+    }
+    let (mut em, platform_loads) = new_emitter(None, false);
+    em.emit(&platform);
+    let platform_values: Vec<TokenStream> = platform.iter().map(|id| lane0(&em, *id)).collect();
+    let platform_stmts = em.stmts.clone();
+    let rhs_solve = factor_and_solve(&totals(&platform_values));
+
+    // --- the state Jacobian: per group, A and b, their derivatives by the platform's
+    // state summed over the lanes, by the own ball kept per lane, and the rates'
+    // derivatives stored; then the platform's columns, and the balls' columns four at a
+    // time with A⁻¹
+    let nonzero = |id: Id| !g.is_zero(id);
+    // derivative accumulators: (entry E, platform variable j)
+    let d_acc: Vec<Vec<Option<proc_macro2::Ident>>> = sums
+        .iter()
+        .enumerate()
+        .map(|(si, (e, _))| {
+            (0..6)
+                .map(|j| nonzero(d_sums[si][j]).then(|| format_ident!("dacc{}_{}", e, j)))
+                .collect()
+        })
+        .collect();
+    let d_zeroed: Vec<TokenStream> = d_acc
+        .iter()
+        .flatten()
+        .flatten()
+        .map(|a| quote!(let mut #a = _mm256_setzero_pd();))
+        .collect();
+    let ns_sums = sums.len();
+    let mut jac_blocks = Vec::new();
+    let mut jac_lets = 0;
+    for (gi, lanes) in groups.iter().enumerate() {
+        let full = lanes.iter().all(Option::is_some);
+        let (mut em, loads) = new_emitter(Some(gi), true);
+        em.emit(&jac_roots);
+        jac_lets = jac_lets.max(em.stmts.len());
+        let mut tail = Vec::new();
+        for (si, ((_, id), acc)) in sums.iter().zip(&accumulators).enumerate() {
+            tail.push(accumulate(&em, acc, *id, full));
+            for j in 0..6 {
+                if let Some(a) = &d_acc[si][j] {
+                    tail.push(accumulate(&em, a, d_sums[si][j], full));
+                }
+            }
+            for c in 0..2 {
+                let v = em.get(d_sums[si][6 + c]);
+                let slot = (gi * ns_sums + si) * 2 + c;
+                tail.push(quote!(own[#slot] = #v;));
+            }
+        }
+        // the rates' derivatives, lane by lane into their rows
+        for (c, row) in d_rates.iter().enumerate() {
+            for (v, id) in row.iter().enumerate() {
+                if !nonzero(*id) {
+                    continue;
+                }
+                let writes: Vec<TokenStream> = lanes
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(l, b)| b.map(|b| (l, b)))
+                    .map(|(l, b)| {
+                        let r = 6 + 2 * b + c;
+                        let col = if v < 6 { v } else { 6 + 2 * b + (v - 6) };
+                        let at = r + col * ns;
+                        match g.as_const(*id) {
+                            Some(k) => {
+                                let k = lit(k);
+                                quote!(js[#at] = #k;)
+                            }
+                            None => quote!(js[#at] = tmp[#l];),
+                        }
+                    })
+                    .collect();
+                if g.as_const(*id).is_none() {
+                    let val = em.get(*id);
+                    tail.push(quote!(store(&mut tmp, #val);));
+                }
+                tail.extend(writes);
+            }
+        }
+        let stmts = &em.stmts;
+        let balls = ball_loads(gi, full);
+        jac_blocks.push(quote! {
+            {
+                #balls
+                #(#loads)*
+                #(#stmts)*
+                #(#tail)*
+            }
+        });
+    }
+    let (mut em, jac_platform_loads) = new_emitter(None, true);
+    em.emit(&platform_jac_roots);
+    let jac_platform_values: Vec<TokenStream> = platform.iter().map(|id| lane0(&em, *id)).collect();
+    let jac_platform_stmts = em.stmts.clone();
+    let jac_solve = factor_and_solve(&totals(&jac_platform_values));
+    // the platform's columns: A⁻¹ (∂b/∂x_j − ∂A/∂x_j p̈)
+    let d_total = |e: usize, j: usize| -> Option<TokenStream> {
+        let mut parts = Vec::new();
+        if nonzero(d_platform[e][j]) {
+            parts.push(lane0(&em, d_platform[e][j]));
+        }
+        if let Some(si) = sums.iter().position(|(k, _)| *k == e)
+            && let Some(a) = &d_acc[si][j]
+        {
+            parts.push(quote!(hsum(#a)));
+        }
+        (!parts.is_empty()).then(|| quote!(#(#parts)+*))
+    };
+    let mut platform_cols = Vec::new();
+    for j in 0..6 {
+        let rows: Vec<TokenStream> = (0..3)
+            .map(|k| {
+                let mut terms = Vec::new();
+                if let Some(b) = d_total(6 + k, j) {
+                    terms.push(b);
+                }
+                for l in 0..3 {
+                    if let Some(a) = d_total(upper(k, l), j) {
+                        terms.push(quote!(-((#a) * acc[#l])));
+                    }
+                }
+                if terms.is_empty() {
+                    quote!(0.0f64)
+                } else {
+                    quote!(#(#terms)+*)
+                }
+            })
+            .collect();
+        let (r0, r1, r2) = (&rows[0], &rows[1], &rows[2]);
+        let (i3, i4, i5) = (3 + j * ns, 4 + j * ns, 5 + j * ns);
+        platform_cols.push(quote! {
+            let c = lu.solve([#r0, #r1, #r2]);
+            js[#i3] = c[0];
+            js[#i4] = c[1];
+            js[#i5] = c[2];
+        });
+    }
+    // the balls' columns: A⁻¹ (∂b/∂r_i − ∂A/∂r_i p̈), each lane its own column
+    let own = |e: usize, gi: usize, c: usize| -> Option<TokenStream> {
+        sums.iter().position(|(k, _)| *k == e).and_then(|si| {
+            nonzero(d_sums[si][6 + c]).then(|| {
+                let slot = (gi * ns_sums + si) * 2 + c;
+                quote!(own[#slot])
+            })
+        })
+    };
+    let mut ball_cols = Vec::new();
+    for (gi, lanes) in groups.iter().enumerate() {
+        for c in 0..2 {
+            let v: Vec<TokenStream> = (0..3)
+                .map(|k| {
+                    let mut e = match own(6 + k, gi, c) {
+                        Some(b) => b,
+                        None => quote!(_mm256_setzero_pd()),
+                    };
+                    for l in 0..3 {
+                        if let Some(a) = own(upper(k, l), gi, c) {
+                            let p = format_ident!("pdd{}", l);
+                            e = quote!(_mm256_sub_pd(#e, _mm256_mul_pd(#a, #p)));
+                        }
+                    }
+                    e
+                })
+                .collect();
+            let (v0, v1, v2) = (&v[0], &v[1], &v[2]);
+            let writes: Vec<TokenStream> = lanes
+                .iter()
+                .enumerate()
+                .filter_map(|(l, b)| b.map(|b| (l, b)))
+                .flat_map(|(l, b)| {
+                    let col = 6 + 2 * b + c;
+                    (0..3).map(move |r| {
+                        let at = 3 + r + col * ns;
+                        let name = format_ident!("col{}", r);
+                        quote!(js[#at] = #name[#l];)
+                    })
+                })
+                .collect();
+            ball_cols.push(quote! {
+                {
+                    let (v0, v1, v2) = (#v0, #v1, #v2);
+                    let (mut col0, mut col1, mut col2) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
+                    store(&mut col0, _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(inv00, v0), _mm256_mul_pd(inv01, v1)), _mm256_mul_pd(inv02, v2)));
+                    store(&mut col1, _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(inv01, v0), _mm256_mul_pd(inv11, v1)), _mm256_mul_pd(inv12, v2)));
+                    store(&mut col2, _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(inv02, v0), _mm256_mul_pd(inv12, v1)), _mm256_mul_pd(inv22, v2)));
+                    #(#writes)*
+                }
+            });
+        }
+    }
+    let own_len = (ng * ns_sums * 2).max(1);
+
+    let helpers = quote! {
+        use ::core::arch::x86_64::*;
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        fn load(v: &[f64]) -> __m256d {
+            assert!(v.len() >= 4);
+            // SAFETY: four f64 in bounds, checked above (the check folds away)
+            unsafe { _mm256_loadu_pd(v.as_ptr()) }
+        }
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        fn store(v: &mut [f64], a: __m256d) {
+            assert!(v.len() >= 4);
+            // SAFETY: four f64 in bounds, checked above (the check folds away)
+            unsafe { _mm256_storeu_pd(v.as_mut_ptr(), a) }
+        }
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        fn hsum(a: __m256d) -> f64 {
+            let s = _mm_add_pd(_mm256_castpd256_pd128(a), _mm256_extractf128_pd::<1>(a));
+            _mm_cvtsd_f64(_mm_add_sd(s, _mm_unpackhi_pd(s, s)))
+        }
+        let kern = &self.kern;
+        let lanes = &self.lanes;
+        let (sin_th, cos_th) = x[2].sin_cos();
+    };
+    let nsq = ns * ns;
     let items = quote! {
         /// Each bearing's values of the template's lane symbols (ξ_x, ξ_y, W, c).
         fn lane_inputs(params: &[f64; #np]) -> [[f64; 4]; #n] {
@@ -514,37 +927,13 @@ pub fn generate(d: &Derived, ns: usize) -> LaneCode {
         #[target_feature(enable = "avx2")]
         #[allow(unsafe_code, clippy::all)]
         fn rhs_avx2(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
-            use ::core::arch::x86_64::*;
-            #[target_feature(enable = "avx2")]
-            #[inline]
-            fn load(v: &[f64]) -> __m256d {
-                assert!(v.len() >= 4);
-                // SAFETY: four f64 in bounds, checked above (the check folds away)
-                unsafe { _mm256_loadu_pd(v.as_ptr()) }
-            }
-            #[target_feature(enable = "avx2")]
-            #[inline]
-            fn store(v: &mut [f64], a: __m256d) {
-                assert!(v.len() >= 4);
-                // SAFETY: four f64 in bounds, checked above (the check folds away)
-                unsafe { _mm256_storeu_pd(v.as_mut_ptr(), a) }
-            }
-            #[target_feature(enable = "avx2")]
-            #[inline]
-            fn hsum(a: __m256d) -> f64 {
-                let s = _mm_add_pd(_mm256_castpd256_pd128(a), _mm256_extractf128_pd::<1>(a));
-                _mm_cvtsd_f64(_mm_add_sd(s, _mm_unpackhi_pd(s, s)))
-            }
-            let kern = &self.kern;
-            let lanes = &self.lanes;
-            let (sin_th, cos_th) = x[2].sin_cos();
+            #helpers
             #mask
             #(#zeroed)*
             #(#blocks)*
-            #(#loads)*
+            #(#platform_loads)*
             #(#platform_stmts)*
-            let lu = ::ris_core::linalg::Spd3::factor([[#m00, #m01, #m02], [#m01, #m11, #m12], [#m02, #m12, #m22]]);
-            let acc = lu.solve([#f0, #f1, #f2]);
+            #rhs_solve
             dx[0] = x[3];
             dx[1] = x[4];
             dx[2] = x[5];
@@ -552,10 +941,51 @@ pub fn generate(d: &Derived, ns: usize) -> LaneCode {
             dx[4] = acc[1];
             dx[5] = acc[2];
         }
+
+        /// ∂f/∂x (column-major) with the bearings in AVX2 lanes, four at a time.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        #[allow(unsafe_code, clippy::all)]
+        fn jacobian_lanes(&self, x: &[f64; #ns], ag: [f64; 2], js: &mut [f64; #nsq]) {
+            #helpers
+            #mask
+            js.fill(0.0);
+            js[3 * #ns] = 1.0;
+            js[1 + 4 * #ns] = 1.0;
+            js[2 + 5 * #ns] = 1.0;
+            let mut tmp = [0.0f64; 4];
+            let mut own = [_mm256_setzero_pd(); #own_len];
+            #(#zeroed)*
+            #(#d_zeroed)*
+            #(#jac_blocks)*
+            #(#jac_platform_loads)*
+            #(#jac_platform_stmts)*
+            #jac_solve
+            #(#platform_cols)*
+            let unit = [lu.solve([1.0, 0.0, 0.0]), lu.solve([0.0, 1.0, 0.0]), lu.solve([0.0, 0.0, 1.0])];
+            let (inv00, inv01, inv02) = (_mm256_set1_pd(unit[0][0]), _mm256_set1_pd(unit[0][1]), _mm256_set1_pd(unit[0][2]));
+            let (inv11, inv12, inv22) = (_mm256_set1_pd(unit[1][1]), _mm256_set1_pd(unit[1][2]), _mm256_set1_pd(unit[2][2]));
+            let (pdd0, pdd1, pdd2) = (_mm256_set1_pd(acc[0]), _mm256_set1_pd(acc[1]), _mm256_set1_pd(acc[2]));
+            #(#ball_cols)*
+        }
     };
     LaneCode {
         field_type: quote!([[f64; 4]; #slots]),
         items,
-        group_lets,
+        group_lets: (rhs_lets, jac_lets),
+    }
+}
+
+#[cfg(test)]
+mod probe {
+    #[test]
+    fn print_lane_code() {
+        let mut d = crate::mechanics::derive(crate::mechanics::Options {
+            cabinets: 1,
+            ball_inertia: false,
+        });
+        let ns = d.state.len();
+        let code = super::generate(&mut d, ns);
+        println!("{}", code.items);
     }
 }
