@@ -329,6 +329,9 @@ fn whole_simulations_agree_to_the_integrators_tolerance() {
     let pulse = Excitation::new(TablePulse::default(), 1.0, 30.0);
     let mut opts = SimOptions::new(8.0);
     opts.tol = ris_core::integrate::Tolerances::new(1e-9, 1e-12);
+    // accelerations from each model's own rhs at the samples (the interpolant's derivative
+    // would compare the two runs' interpolation errors)
+    opts.peak_sampling = ris_core::response::PeakSampling::Model;
     for n in [1, 2, 4, 8] {
         let sys = System::with_cabinets(n);
         let generic = GenericModel::new(&sys).unwrap();
@@ -361,13 +364,22 @@ fn whole_simulations_agree_to_the_integrators_tolerance() {
         }
         .unwrap();
         let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
+        eprintln!(
+            "N={n}: d {:e} a {:e} θ {:e} x {:e}",
+            rel(b.peaks.d_max_m, a.peaks.d_max_m),
+            rel(b.peaks.a_max_m_per_s2, a.peaks.a_max_m_per_s2),
+            rel(b.peaks.theta_max_rad, a.peaks.theta_max_rad),
+            normwise(&b.final_state, &a.final_state)
+        );
         // Two runs at rtol 1e-9 whose right-hand sides differ in the last bits take different
-        // steps; through 8 s of rotating motion their difference grows to ~1e-7. The total
-        // acceleration ü_g + ü is a small difference of large terms during the 6 g pulse, which
-        // magnifies that difference about 60 times in a_max.
+        // steps; through 8 s of rotating motion their states drift apart (measured ~1e-10
+        // with the AVX2 lane code; the thresholds leave room for the portable code). With
+        // the accelerations sampled from the interpolant's derivative instead of the rhs,
+        // a_max would differ by up to 6e-5 at N = 1: its peak sits on a bowl kink, where the
+        // two runs' interpolants differ by their interpolation errors.
         assert!(rel(b.peaks.d_max_m, a.peaks.d_max_m) < 1e-6, "N={n}");
         assert!(
-            rel(b.peaks.a_max_m_per_s2, a.peaks.a_max_m_per_s2) < 3e-5,
+            rel(b.peaks.a_max_m_per_s2, a.peaks.a_max_m_per_s2) < 1e-6,
             "N={n}"
         );
         assert!(

@@ -338,17 +338,33 @@ fn dispatched(
     let out = format_ident!("{}", if base == "jacobian" { "js" } else { "os" });
     let portable_doc = format!("[`Self::{fixed}`] for any CPU (column-major into `{out}`).");
     let lanes_fn = format_ident!("{base}_lanes");
-    let (avx2_body, avx2_doc) = if lanes {
+    let (check, call, avx2_doc, avx2_fn) = if lanes {
         (
-            quote!(self.#lanes_fn(x, ag, #out);),
-            "On x86-64 CPUs with AVX2 this runs the lane code, the bearings four at a time in AVX2 \
-             lanes (equal to the portable code to rounding).",
+            quote!(self.avx2),
+            quote! {
+                // SAFETY: the CPU has AVX2 and FMA (checked in `new`), the callee's features
+                unsafe { self.#lanes_fn(x, ag, #out) };
+            },
+            "On x86-64 CPUs with AVX2 and FMA this runs the lane code, the bearings four at a \
+             time in AVX2 lanes (equal to the portable code to rounding).",
+            quote!(),
         )
     } else {
         (
-            quote!(self.#portable(x, ag, #out);),
+            quote!(::std::arch::is_x86_feature_detected!("avx2")),
+            quote! {
+                // SAFETY: the CPU has AVX2, the one feature the callee is compiled with
+                unsafe { self.#avx2(x, ag, #out) };
+            },
             "On x86-64 CPUs with AVX2 this runs a copy of the same code compiled for AVX2 \
              (identical results: no fused multiply-adds, only the instruction encoding differs).",
+            quote! {
+                #[cfg(target_arch = "x86_64")]
+                #[target_feature(enable = "avx2")]
+                fn #avx2(&self, x: &[f64; #ns], ag: [f64; 2], #out: &mut [f64; #ns * #cols]) {
+                    self.#portable(x, ag, #out);
+                }
+            },
         )
     };
     quote! {
@@ -361,20 +377,15 @@ fn dispatched(
             let #out: &mut [f64; #ns * #cols] = m.as_mut_slice().try_into().expect(#shape_msg);
             #[cfg(target_arch = "x86_64")]
             {
-                if ::std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the CPU has AVX2, the one feature the callee is compiled with
-                    unsafe { self.#avx2(x, ag, #out) };
+                if #check {
+                    #call
                     return;
                 }
             }
             self.#portable(x, ag, #out);
         }
 
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        fn #avx2(&self, x: &[f64; #ns], ag: [f64; 2], #out: &mut [f64; #ns * #cols]) {
-            #avx2_body
-        }
+        #avx2_fn
 
         #[doc = #portable_doc]
         #[doc(hidden)]
@@ -800,7 +811,8 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 let pre = Self::precompute(&params);
                 let lanes = Self::lanes(&params);
                 #[cfg(target_arch = "x86_64")]
-                let avx2 = ::std::arch::is_x86_feature_detected!("avx2");
+                let avx2 = ::std::arch::is_x86_feature_detected!("avx2")
+                    && ::std::arch::is_x86_feature_detected!("fma");
                 #[cfg(not(target_arch = "x86_64"))]
                 let avx2 = false;
                 Ok(Self { geom, kern, params, pre, lanes, avx2 })
@@ -830,7 +842,7 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 #[cfg(target_arch = "x86_64")]
                 {
                     if self.avx2 {
-                        // SAFETY: the CPU has AVX2 (checked in `new`), the one feature the callee is compiled with
+                        // SAFETY: the CPU has AVX2 and FMA (checked in `new`), the callee's features
                         unsafe { self.rhs_avx2(x, ag, dx) };
                         return;
                     }

@@ -91,33 +91,50 @@ impl<'a> Emitter<'a> {
                 stack.extend(self.operands(id).into_iter().map(|c| (c, false)));
             }
         }
+        if self.mode == Mode::Lanes {
+            self.emit_contacts(&order);
+        }
         for id in order {
             if self.names.contains_key(&id) {
-                continue;
-            }
-            if let (true, &Node::Prim(p @ (Prim::K | Prim::DkDrho), a)) =
-                (self.fuse, self.g.node(id))
-            {
-                let partner = |q| self.g.find(&Node::Prim(q, a));
-                let (k, dk) = match p {
-                    Prim::K => (Some(id), partner(Prim::DkDrho)),
-                    _ => (partner(Prim::K), Some(id)),
-                };
-                let av = self.get(a);
-                let (kn, dn) = (format_ident!("k{}", a), format_ident!("dk{}", a));
-                self.stmts
-                    .push(quote!(let (#kn, #dn) = kern.k_dk_avx2(#av);));
-                for (node, name) in [(k, kn), (dk, dn)] {
-                    if let Some(node) = node {
-                        self.names.insert(node, quote!(#name));
-                    }
-                }
                 continue;
             }
             let e = self.expr(id);
             let name = format_ident!("v{}", id);
             self.stmts.push(quote!(let #name = #e;));
             self.names.insert(id, quote!(#name));
+        }
+    }
+
+    /// The bowl primitives among `order` (`k_avx2`, or `k_dk_avx2` with `fuse`), their
+    /// arguments emitted first.
+    fn emit_contacts(&mut self, order: &[Id]) {
+        let mut args: Vec<Id> = Vec::new();
+        for id in order {
+            if let Node::Prim(Prim::K | Prim::DkDrho, a) = self.g.node(*id)
+                && !args.contains(a)
+            {
+                args.push(*a);
+            }
+        }
+        if args.is_empty() {
+            return;
+        }
+        self.emit(&args);
+        for a in args {
+            let (k, dk) = (format_ident!("k{}", a), format_ident!("dk{}", a));
+            let v = self.get(a);
+            self.stmts.push(match self.fuse {
+                true => quote!(let (#k, #dk) = kern.k_dk_avx2(#v);),
+                false => quote!(let #k = kern.k_avx2(#v);),
+            });
+            if let Some(id) = self.g.find(&Node::Prim(Prim::K, a)) {
+                self.names.insert(id, quote!(#k));
+            }
+            if self.fuse
+                && let Some(id) = self.g.find(&Node::Prim(Prim::DkDrho, a))
+            {
+                self.names.insert(id, quote!(#dk));
+            }
         }
     }
 
@@ -191,12 +208,49 @@ impl<'a> Emitter<'a> {
         }
         let mut out = Vec::new();
         for c in children {
-            match self.is_negated(c) {
+            match self.is_negated(c) || self.is_fused(c) {
                 true => out.extend(self.children(c)),
                 false => out.push(c),
             }
         }
         out
+    }
+
+    /// Whether a sum takes the product `id` into a fused multiply-add: a product computed
+    /// here (not read) of at least two values, or of one and a coefficient.
+    fn is_fused(&self, id: Id) -> bool {
+        if self.mode != Mode::Lanes || self.bound.contains(&id) {
+            return false;
+        }
+        let Node::Mul(_) = self.g.node(id) else {
+            return false;
+        };
+        let children = self.children(id);
+        let coef: f64 = children
+            .iter()
+            .filter_map(|f| self.g.as_const(*f))
+            .product();
+        let num = children
+            .iter()
+            .filter(|f| match self.g.node(**f) {
+                Node::Const(_) => false,
+                Node::Pow(_, k) => *k > 0 || self.bound.contains(f),
+                _ => true,
+            })
+            .count();
+        num >= 2 || (num == 1 && coef.abs() != 1.0)
+    }
+
+    /// acc ± (the product `id`), fused.
+    fn fused(&self, acc: TokenStream, id: Id) -> TokenStream {
+        let (coef, mut num, den) = self.factors(id);
+        let last = num.pop().expect("a fused product has a value");
+        let rest = self.quotient(coef.abs(), num, den);
+        if coef < 0.0 {
+            quote!(_mm256_fnmadd_pd(#rest, #last, #acc))
+        } else {
+            quote!(_mm256_fmadd_pd(#rest, #last, #acc))
+        }
     }
 
     /// Whether `id` is a product with a negative coefficient computed here (not read).
@@ -268,19 +322,30 @@ impl<'a> Emitter<'a> {
                 g.symbols[*k as usize].name
             ),
             Node::Add(_) => {
-                let (mut plus, mut minus) = (Vec::new(), Vec::new());
+                let (mut plus, mut minus, mut fused) = (Vec::new(), Vec::new(), Vec::new());
                 for t in self.children(id) {
-                    match self.negated(t) {
-                        Some(v) => minus.push(v),
-                        None => plus.push(self.get(t)),
+                    if self.is_fused(t) {
+                        fused.push(t);
+                    } else {
+                        match self.negated(t) {
+                            Some(v) => minus.push(v),
+                            None => plus.push(self.get(t)),
+                        }
                     }
                 }
-                let first = match plus.is_empty() {
-                    true => self.neg(minus.remove(0)),
-                    false => plus.remove(0),
+                // the products are added last, each into the sum so far
+                let first = if !plus.is_empty() {
+                    plus.remove(0)
+                } else if !minus.is_empty() {
+                    self.neg(minus.remove(0))
+                } else {
+                    let t = fused.remove(0);
+                    let (coef, num, den) = self.factors(t);
+                    self.quotient(coef, num, den)
                 };
                 let sum = plus.into_iter().fold(first, |a, b| self.add(a, b));
-                minus.into_iter().fold(sum, |a, b| self.sub(a, b))
+                let sum = minus.into_iter().fold(sum, |a, b| self.sub(a, b));
+                fused.into_iter().fold(sum, |a, t| self.fused(a, t))
             }
             Node::Mul(_) => {
                 let (coef, num, den) = self.factors(id);
@@ -316,9 +381,9 @@ impl<'a> Emitter<'a> {
             Node::Prim(p, a) => {
                 let a = self.get(*a);
                 match (p, self.mode) {
-                    (Prim::K, Mode::Lanes) => quote!(kern.k_avx2(#a)),
+                    // in lanes, the contacts are emitted in pairs beforehand
                     (Prim::K, Mode::Scalar) => quote!(kern.k(#a)),
-                    _ => panic!("lane code: bowl primitive {p:?} in the right-hand side"),
+                    _ => panic!("lane code: bowl primitive {p:?} where none is expected"),
                 }
             }
         }
@@ -924,7 +989,7 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
 
         /// ẋ with the bearings in AVX2 lanes, four at a time.
         #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
+        #[target_feature(enable = "avx2,fma")]
         #[allow(unsafe_code, clippy::all)]
         fn rhs_avx2(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
             #helpers
@@ -944,7 +1009,7 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
 
         /// ∂f/∂x (column-major) with the bearings in AVX2 lanes, four at a time.
         #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
+        #[target_feature(enable = "avx2,fma")]
         #[allow(unsafe_code, clippy::all)]
         fn jacobian_lanes(&self, x: &[f64; #ns], ag: [f64; 2], js: &mut [f64; #nsq]) {
             #helpers
