@@ -4,7 +4,7 @@ use crate::args::SystemArgs;
 use anyhow::Result;
 use ris_core::Model;
 use ris_core::model::{
-    COMPILED_CABINETS, ModelChoice, ModelVisitor, representative_states, with_model,
+    COMPILED_CABINETS, LaneCode, ModelChoice, ModelVisitor, representative_states, with_model,
 };
 use ris_core::nalgebra::DMatrix;
 use serde_json::json;
@@ -29,9 +29,10 @@ pub enum Command {
 ///
 /// Prints nanoseconds per call (`compiled_rhs_ns`, `generic_rhs_ns`, `compiled_jacobian_ns`,
 /// `generic_jacobian_ns`; the generic Jacobian is by dual numbers, one column per pass) and
-/// their ratios; `compiled_rhs_code` and `compiled_jacobian_code`: `avx2` where the CPU runs
-/// the compiled rhs in AVX2 lanes and the Jacobians' AVX2 copy, else `portable`; and
-/// `compiled_portable_rhs_ns`, the compiled scalar rhs (what CPUs without AVX2 run), timed
+/// their ratios; `compiled_code`, which code the compiled rhs and state Jacobian run on this
+/// CPU (`avx512`: the AVX2 lanes compiled with AVX-512VL's 32 registers, `avx2`, or
+/// `portable`, the scalar code); `compiled_portable_rhs_ns`, the scalar rhs (what CPUs
+/// without AVX2 run), and on AVX-512 CPUs `compiled_avx2_rhs_ns`, the AVX2 copy, timed
 /// alongside. States are spread over the spherical centre, the cone and the lip.
 ///
 /// Also `bowl_kernel_floor_ns`: the time of only the bowl gradients every exact rhs must
@@ -139,23 +140,35 @@ fn kernel_floor(geom: &ris_core::Geometry, states: &[Vec<f64>], seconds: f64) ->
     })
 }
 
-/// ns per call of the compiled model's scalar rhs, and whether its `rhs` runs the AVX2
-/// lanes (`None` without a compiled model for N).
-fn portable_rhs(
+/// ns per call of the compiled model's scalar rhs and, where the CPU runs the AVX-512VL
+/// copy of the lane code, of the AVX2 copy; and which lane code its `rhs` runs (`None`
+/// without a compiled model for N).
+fn other_rhs_codes(
     sys: &ris_core::System,
     states: &[Vec<f64>],
     seconds: f64,
-) -> Result<Option<(f64, bool)>> {
+) -> Result<Option<(f64, Option<f64>, LaneCode)>> {
     use ris_core::model::compiled::{Compiled1, Compiled2, Compiled4, Compiled8};
     macro_rules! time {
         ($model:ty) => {{
             let m = <$model>::new(sys)?;
             let mut dx = [0.0; <$model>::N_STATES];
-            let ns = time_per_call(states, seconds, |x| {
+            let portable = time_per_call(states, seconds, |x| {
                 m.rhs_portable(x.try_into().expect("state length"), [0.7, -0.4], &mut dx);
                 black_box(&dx);
             });
-            Some((ns, m.rhs_uses_avx2()))
+            let code = m.lane_code();
+            let avx2 = match code {
+                LaneCode::Avx512 => m.clone().with_lane_code(LaneCode::Avx2).map(|m| {
+                    let mut dx = vec![0.0; <$model>::N_STATES];
+                    time_per_call(states, seconds, |x| {
+                        m.rhs(x, [0.7, -0.4], &mut dx);
+                        black_box(&dx);
+                    })
+                }),
+                _ => None,
+            };
+            Some((portable, avx2, code))
         }};
     }
     Ok(match sys.cabinets {
@@ -165,15 +178,6 @@ fn portable_rhs(
         8 => time!(Compiled8),
         _ => None,
     })
-}
-
-/// Which copy of the compiled Jacobians this CPU runs.
-fn jacobian_code() -> &'static str {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        return "avx2";
-    }
-    "portable"
 }
 
 fn rhs(a: RhsArgs) -> Result<()> {
@@ -192,10 +196,10 @@ fn rhs(a: RhsArgs) -> Result<()> {
         None
     };
     let (c_rhs, c_jac) = compiled.map_or((None, None), |(r, j, _)| (Some(r), Some(j)));
-    let (portable_rhs, rhs_code) = match portable_rhs(&sys, &states, a.seconds)? {
-        Some((ns, avx2)) => (Some(ns), Some(if avx2 { "avx2" } else { "portable" })),
-        None => (None, None),
-    };
+    let others = other_rhs_codes(&sys, &states, a.seconds)?;
+    let portable_rhs = others.map(|o| o.0);
+    let avx2_rhs = others.and_then(|o| o.1);
+    let code = others.map(|o| o.2.name());
     let out = json!({
         "cabinets": sys.cabinets,
         "n_states": geom.n_states(),
@@ -207,9 +211,9 @@ fn rhs(a: RhsArgs) -> Result<()> {
         "jacobian_speedup": c_jac.map(|c| g_jac / c),
         "compiled_jacobian_in_rhs_calls": c_jac.zip(c_rhs).map(|(j, r)| j / r),
         "generic_jacobian": "dual numbers, one column per pass",
-        "compiled_rhs_code": rhs_code,
+        "compiled_code": code,
         "compiled_portable_rhs_ns": portable_rhs,
-        "compiled_jacobian_code": jacobian_code(),
+        "compiled_avx2_rhs_ns": avx2_rhs,
         "bowl_kernel_floor_ns": floor,
         "scalar_rhs_speedup_bound": g_rhs / floor,
         "states": states.len(),

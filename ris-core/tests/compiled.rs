@@ -155,11 +155,7 @@ macro_rules! portable_rhs_agrees {
                     assert!(e < 1e-12 && l < 1e-12, "N={} {region:?}: {e:e} {l:e}", $n);
                 }
             }
-            eprintln!(
-                "N = {}: rhs runs the AVX2 lane code: {}",
-                $n,
-                fast.rhs_uses_avx2()
-            );
+            eprintln!("N = {}: rhs runs {}", $n, fast.lane_code().name());
         }
     }};
 }

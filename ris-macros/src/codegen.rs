@@ -338,12 +338,16 @@ fn dispatched(
     let out = format_ident!("{}", if base == "jacobian" { "js" } else { "os" });
     let portable_doc = format!("[`Self::{fixed}`] for any CPU (column-major into `{out}`).");
     let lanes_fn = format_ident!("{base}_lanes");
+    let lanes_avx512 = format_ident!("{base}_lanes_avx512");
     let (check, call, avx2_doc, avx2_fn) = if lanes {
         (
-            quote!(self.avx2),
+            quote!(self.simd != ::ris_core::model::LaneCode::Portable),
             quote! {
-                // SAFETY: the CPU has AVX2 and FMA (checked in `new`), the callee's features
-                unsafe { self.#lanes_fn(x, ag, #out) };
+                // SAFETY: the CPU has the callee's features (checked in `new`)
+                match self.simd {
+                    ::ris_core::model::LaneCode::Avx512 => unsafe { self.#lanes_avx512(x, ag, #out) },
+                    _ => unsafe { self.#lanes_fn(x, ag, #out) },
+                }
             },
             "On x86-64 CPUs with AVX2 and FMA this runs the lane code, the bearings four at a \
              time in AVX2 lanes (equal to the portable code to rounding).",
@@ -769,7 +773,7 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             params: [f64; #np],
             pre: [f64; #npre],
             lanes: #lane_field,
-            avx2: bool,
+            simd: ::ris_core::model::LaneCode,
         }
 
         #[allow(clippy::all, clippy::pedantic, clippy::nursery, unused_parens, unused_variables)]
@@ -810,12 +814,8 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 let kern = geom.bowl.kernel();
                 let pre = Self::precompute(&params);
                 let lanes = Self::lanes(&params);
-                #[cfg(target_arch = "x86_64")]
-                let avx2 = ::std::arch::is_x86_feature_detected!("avx2")
-                    && ::std::arch::is_x86_feature_detected!("fma");
-                #[cfg(not(target_arch = "x86_64"))]
-                let avx2 = false;
-                Ok(Self { geom, kern, params, pre, lanes, avx2 })
+                let simd = ::ris_core::model::LaneCode::detect();
+                Ok(Self { geom, kern, params, pre, lanes, simd })
             }
 
             /// The run-time parameter values (see [`Self::PARAMETERS`]).
@@ -841,18 +841,29 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             pub fn rhs_fixed(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
                 #[cfg(target_arch = "x86_64")]
                 {
-                    if self.avx2 {
-                        // SAFETY: the CPU has AVX2 and FMA (checked in `new`), the callee's features
-                        unsafe { self.rhs_avx2(x, ag, dx) };
-                        return;
+                    // SAFETY: the CPU has the callee's features (checked in `new`)
+                    match self.simd {
+                        ::ris_core::model::LaneCode::Avx512 => return unsafe { self.rhs_avx512(x, ag, dx) },
+                        ::ris_core::model::LaneCode::Avx2 => return unsafe { self.rhs_avx2(x, ag, dx) },
+                        ::ris_core::model::LaneCode::Portable => {}
                     }
                 }
                 self.rhs_portable(x, ag, dx);
             }
 
-            /// Whether [`Self::rhs_fixed`] runs the AVX2 lane code on this CPU.
-            pub fn rhs_uses_avx2(&self) -> bool {
-                self.avx2
+            /// Which code [`Self::rhs_fixed`] and [`Self::jacobian_fixed`] run on this CPU.
+            pub fn lane_code(&self) -> ::ris_core::model::LaneCode {
+                self.simd
+            }
+
+            /// The model running `code` instead of the best this CPU has (for tests and
+            /// benchmarks); `None` if the CPU lacks it.
+            pub fn with_lane_code(mut self, code: ::ris_core::model::LaneCode) -> Option<Self> {
+                if code > ::ris_core::model::LaneCode::detect() {
+                    return None;
+                }
+                self.simd = code;
+                Some(self)
             }
 
             /// [`Self::rhs_fixed`] for any CPU: every bearing unrolled, scalar.

@@ -957,6 +957,79 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
         let (sin_th, cos_th) = x[2].sin_cos();
     };
     let nsq = ns * ns;
+    let rhs_body = quote! {
+            #helpers
+            #mask
+            #(#zeroed)*
+            #(#blocks)*
+            #(#platform_loads)*
+            #(#platform_stmts)*
+            #rhs_solve
+            dx[0] = x[3];
+            dx[1] = x[4];
+            dx[2] = x[5];
+            dx[3] = acc[0];
+            dx[4] = acc[1];
+            dx[5] = acc[2];
+    };
+    let jac_body = quote! {
+            #helpers
+            #mask
+            js.fill(0.0);
+            js[3 * #ns] = 1.0;
+            js[1 + 4 * #ns] = 1.0;
+            js[2 + 5 * #ns] = 1.0;
+            let mut tmp = [0.0f64; 4];
+            let mut own = [_mm256_setzero_pd(); #own_len];
+            #(#zeroed)*
+            #(#d_zeroed)*
+            #(#jac_blocks)*
+            #(#jac_platform_loads)*
+            #(#jac_platform_stmts)*
+            #jac_solve
+            #(#platform_cols)*
+            let unit = [lu.solve([1.0, 0.0, 0.0]), lu.solve([0.0, 1.0, 0.0]), lu.solve([0.0, 0.0, 1.0])];
+            let (inv00, inv01, inv02) = (_mm256_set1_pd(unit[0][0]), _mm256_set1_pd(unit[0][1]), _mm256_set1_pd(unit[0][2]));
+            let (inv11, inv12, inv22) = (_mm256_set1_pd(unit[1][1]), _mm256_set1_pd(unit[1][2]), _mm256_set1_pd(unit[2][2]));
+            let (pdd0, pdd1, pdd2) = (_mm256_set1_pd(acc[0]), _mm256_set1_pd(acc[1]), _mm256_set1_pd(acc[2]));
+            #(#ball_cols)*
+    };
+    // each twice: for AVX2 and FMA, and the same code where AVX-512VL gives it 32 vector
+    // registers instead of 16 (no 512-bit instructions: the same lanes, fewer spills)
+    let rhs_fns = quote! {
+        /// ẋ with the bearings in AVX2 lanes, four at a time.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        #[allow(unsafe_code, clippy::all)]
+        fn rhs_avx2(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
+            #rhs_body
+        }
+
+        /// [`Self::rhs_avx2`] with AVX-512VL's 32 registers.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+        #[allow(unsafe_code, clippy::all)]
+        fn rhs_avx512(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
+            #rhs_body
+        }
+    };
+    let jac_fns = quote! {
+        /// ∂f/∂x (column-major) with the bearings in AVX2 lanes, four at a time.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        #[allow(unsafe_code, clippy::all)]
+        fn jacobian_lanes(&self, x: &[f64; #ns], ag: [f64; 2], js: &mut [f64; #nsq]) {
+            #jac_body
+        }
+
+        /// [`Self::jacobian_lanes`] with AVX-512VL's 32 registers.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+        #[allow(unsafe_code, clippy::all)]
+        fn jacobian_lanes_avx512(&self, x: &[f64; #ns], ag: [f64; 2], js: &mut [f64; #nsq]) {
+            #jac_body
+        }
+    };
     let items = quote! {
         /// Each bearing's values of the template's lane symbols (ξ_x, ξ_y, W, c).
         fn lane_inputs(params: &[f64; #np]) -> [[f64; 4]; #n] {
@@ -987,52 +1060,9 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
             out
         }
 
-        /// ẋ with the bearings in AVX2 lanes, four at a time.
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma")]
-        #[allow(unsafe_code, clippy::all)]
-        fn rhs_avx2(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
-            #helpers
-            #mask
-            #(#zeroed)*
-            #(#blocks)*
-            #(#platform_loads)*
-            #(#platform_stmts)*
-            #rhs_solve
-            dx[0] = x[3];
-            dx[1] = x[4];
-            dx[2] = x[5];
-            dx[3] = acc[0];
-            dx[4] = acc[1];
-            dx[5] = acc[2];
-        }
+        #rhs_fns
 
-        /// ∂f/∂x (column-major) with the bearings in AVX2 lanes, four at a time.
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma")]
-        #[allow(unsafe_code, clippy::all)]
-        fn jacobian_lanes(&self, x: &[f64; #ns], ag: [f64; 2], js: &mut [f64; #nsq]) {
-            #helpers
-            #mask
-            js.fill(0.0);
-            js[3 * #ns] = 1.0;
-            js[1 + 4 * #ns] = 1.0;
-            js[2 + 5 * #ns] = 1.0;
-            let mut tmp = [0.0f64; 4];
-            let mut own = [_mm256_setzero_pd(); #own_len];
-            #(#zeroed)*
-            #(#d_zeroed)*
-            #(#jac_blocks)*
-            #(#jac_platform_loads)*
-            #(#jac_platform_stmts)*
-            #jac_solve
-            #(#platform_cols)*
-            let unit = [lu.solve([1.0, 0.0, 0.0]), lu.solve([0.0, 1.0, 0.0]), lu.solve([0.0, 0.0, 1.0])];
-            let (inv00, inv01, inv02) = (_mm256_set1_pd(unit[0][0]), _mm256_set1_pd(unit[0][1]), _mm256_set1_pd(unit[0][2]));
-            let (inv11, inv12, inv22) = (_mm256_set1_pd(unit[1][1]), _mm256_set1_pd(unit[1][2]), _mm256_set1_pd(unit[2][2]));
-            let (pdd0, pdd1, pdd2) = (_mm256_set1_pd(acc[0]), _mm256_set1_pd(acc[1]), _mm256_set1_pd(acc[2]));
-            #(#ball_cols)*
-        }
+        #jac_fns
     };
     LaneCode {
         field_type: quote!([[f64; 4]; #slots]),

@@ -88,4 +88,50 @@ mod tests {
         same_jacobians!(Compiled4, 4);
         same_jacobians!(Compiled8, 8);
     }
+
+    /// The AVX-512VL copy of the lane code (the same code with 32 registers) computes the
+    /// AVX2 copy's bits, rhs and state Jacobian; and a model forced to the portable code
+    /// runs `rhs_portable`.
+    macro_rules! same_lane_bits {
+        ($model:ty, $n:expr) => {{
+            use crate::model::LaneCode;
+            let best = <$model>::new(&System::with_cabinets($n)).unwrap();
+            let ns = best.n_states();
+            let states = representative_states(best.geometry(), 200, 11);
+            for code in [LaneCode::Avx2, LaneCode::Portable] {
+                let Some(other) = best.clone().with_lane_code(code) else {
+                    continue;
+                };
+                assert_eq!(other.lane_code(), code);
+                let (mut a, mut b) = (vec![0.0; ns], vec![0.0; ns]);
+                let (mut ja, mut jb) = (DMatrix::zeros(ns, ns), DMatrix::zeros(ns, ns));
+                for x in &states {
+                    other.rhs(x, [0.3, 0.9], &mut a);
+                    if code == LaneCode::Portable {
+                        let xs = x.as_slice().try_into().unwrap();
+                        best.rhs_portable(xs, [0.3, 0.9], b.as_mut_slice().try_into().unwrap());
+                        assert_eq!(a, b, "N = {}", $n);
+                        continue;
+                    }
+                    if best.lane_code() != LaneCode::Avx512 {
+                        continue;
+                    }
+                    best.rhs(x, [0.3, 0.9], &mut b);
+                    other.jacobian(x, [0.3, 0.9], &mut ja);
+                    best.jacobian(x, [0.3, 0.9], &mut jb);
+                    let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&a), bits(&b), "N = {}", $n);
+                    assert_eq!(bits(ja.as_slice()), bits(jb.as_slice()), "N = {}", $n);
+                }
+            }
+        }};
+    }
+
+    #[test]
+    fn the_lane_code_copies_agree_bit_for_bit() {
+        same_lane_bits!(Compiled1, 1);
+        same_lane_bits!(Compiled2, 2);
+        same_lane_bits!(Compiled4, 4);
+        same_lane_bits!(Compiled8, 8);
+    }
 }

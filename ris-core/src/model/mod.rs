@@ -90,6 +90,47 @@ impl<M: Model + ?Sized> Model for &M {
 /// The N for which ris-core ships compiled models.
 pub const COMPILED_CABINETS: [usize; 4] = [1, 2, 4, 8];
 
+/// Which code a compiled model's rhs and state Jacobian run: its bearing template in AVX2
+/// lanes (four bearings at a time), or the scalar code. Ordered: each level needs the CPU
+/// features of the ones below it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum LaneCode {
+    /// Every bearing unrolled, scalar: any CPU.
+    Portable,
+    /// AVX2 and FMA lanes.
+    Avx2,
+    /// The same lanes compiled with AVX-512VL, for its 32 vector registers (fewer spills;
+    /// no 512-bit instructions).
+    Avx512,
+}
+
+impl LaneCode {
+    /// The best this CPU runs.
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx2") && has!("fma") {
+                return if has!("avx512f") && has!("avx512vl") {
+                    Self::Avx512
+                } else {
+                    Self::Avx2
+                };
+            }
+        }
+        Self::Portable
+    }
+
+    /// Its name in outputs: `portable`, `avx2` or `avx512`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Portable => "portable",
+            Self::Avx2 => "avx2",
+            Self::Avx512 => "avx512",
+        }
+    }
+}
+
 /// Which implementation of the model to use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum ModelChoice {
