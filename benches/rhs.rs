@@ -6,12 +6,13 @@
 //! the lip, moving and rotated), so the time criterion reports per iteration is the time of
 //! 96 calls; the throughput (`Throughput::Elements(96)`) is calls per second. The generic
 //! Jacobian is by dual numbers, one column per pass (the reference, not the fast path);
-//! `compiled-portable` is the compiled rhs (Jacobian) without AVX2: the scalar code
-//! `compiled` runs on CPUs without it (with AVX2, `compiled` evaluates the rhs four bearings
-//! at a time in AVX2 lanes and runs the Jacobians' AVX2 copy).
+//! `compiled` runs the best code the CPU has (`LaneCode`: the bearings four at a time in
+//! AVX2 lanes, compiled with AVX-512VL's 32 registers where the CPU has them);
+//! `compiled-avx2` is the AVX2 copy of the same lane code (timed on AVX-512 CPUs only);
+//! `compiled-portable` the scalar code CPUs without AVX2 run.
 //!
-//! Groups `rhs/N=<N>` and `jacobian/N=<N>`, functions `compiled`, `compiled-portable` and
-//! `generic`:
+//! Groups `rhs/N=<N>` and `jacobian/N=<N>`, functions `compiled`, `compiled-avx2`,
+//! `compiled-portable` and `generic`:
 //!
 //! ```sh
 //! cargo bench --bench rhs
@@ -23,7 +24,7 @@
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
 use ris_core::model::compiled::{Compiled1, Compiled2, Compiled4, Compiled8};
-use ris_core::model::representative_states;
+use ris_core::model::{LaneCode, representative_states};
 use ris_core::nalgebra::DMatrix;
 use ris_core::{GenericModel, Geometry, Model, System};
 use std::hint::black_box;
@@ -89,6 +90,7 @@ fn bench_n<M: Model>(
     c: &mut Criterion,
     sys: &System,
     compiled: &M,
+    avx2: Option<&M>,
     portable_rhs: impl Fn(&[f64], &mut [f64]),
     portable: impl Fn(&[f64], &mut [f64]),
 ) {
@@ -101,6 +103,9 @@ fn bench_n<M: Model>(
     let mut g = c.benchmark_group(format!("rhs/N={n}"));
     configure(&mut g);
     bench_rhs(&mut g, "compiled", compiled, &states);
+    if let Some(m) = avx2 {
+        bench_rhs(&mut g, "compiled-avx2", m, &states);
+    }
     let mut dx = vec![0.0; compiled.n_states()];
     g.bench_function("compiled-portable", |b| {
         b.iter(|| {
@@ -116,6 +121,9 @@ fn bench_n<M: Model>(
     let mut g = c.benchmark_group(format!("jacobian/N={n}"));
     configure(&mut g);
     bench_jacobian(&mut g, "compiled", compiled, &states);
+    if let Some(m) = avx2 {
+        bench_jacobian(&mut g, "compiled-avx2", m, &states);
+    }
     let mut js = vec![0.0; compiled.n_states().pow(2)];
     g.bench_function("compiled-portable", |b| {
         b.iter(|| {
@@ -141,7 +149,11 @@ fn models(c: &mut Criterion) {
             let p = |x: &[f64], js: &mut [f64]| {
                 m.jacobian_portable(x.try_into().unwrap(), AG, js.try_into().unwrap())
             };
-            bench_n(c, &sys($n), &m, r, p);
+            // the AVX2 copy of the lane code, where the CPU runs the AVX-512VL one
+            let avx2 = (m.lane_code() == LaneCode::Avx512)
+                .then(|| m.clone().with_lane_code(LaneCode::Avx2))
+                .flatten();
+            bench_n(c, &sys($n), &m, avx2.as_ref(), r, p);
         }};
     }
     bench!(Compiled1, 1);

@@ -32,8 +32,8 @@ pub enum Command {
 /// their ratios; `compiled_code`, which code the compiled rhs and state Jacobian run on this
 /// CPU (`avx512`: the AVX2 lanes compiled with AVX-512VL's 32 registers, `avx2`, or
 /// `portable`, the scalar code); `compiled_portable_rhs_ns`, the scalar rhs (what CPUs
-/// without AVX2 run), and on AVX-512 CPUs `compiled_avx2_rhs_ns`, the AVX2 copy, timed
-/// alongside. States are spread over the spherical centre, the cone and the lip.
+/// without AVX2 run), and on AVX-512 CPUs `compiled_avx2_rhs_ns` and
+/// `compiled_avx2_jacobian_ns`, the AVX2 copy, timed alongside. States are spread over the spherical centre, the cone and the lip.
 ///
 /// Also `bowl_kernel_floor_ns`: the time of only the bowl gradients every exact rhs must
 /// evaluate (k(ρ) = η'(r)/r at the 2n ball–bowl contacts, each a square root and a
@@ -140,6 +140,17 @@ fn kernel_floor(geom: &ris_core::Geometry, states: &[Vec<f64>], seconds: f64) ->
     })
 }
 
+/// What [`other_rhs_codes`] measures.
+#[derive(Clone, Copy, Debug)]
+struct OtherCodes {
+    /// ns per call of the scalar rhs.
+    portable_rhs: f64,
+    /// ns per call of the AVX2 copy's rhs and state Jacobian, on AVX-512 CPUs.
+    avx2: Option<(f64, f64)>,
+    /// The lane code the model runs.
+    code: LaneCode,
+}
+
 /// ns per call of the compiled model's scalar rhs and, where the CPU runs the AVX-512VL
 /// copy of the lane code, of the AVX2 copy; and which lane code its `rhs` runs (`None`
 /// without a compiled model for N).
@@ -147,7 +158,7 @@ fn other_rhs_codes(
     sys: &ris_core::System,
     states: &[Vec<f64>],
     seconds: f64,
-) -> Result<Option<(f64, Option<f64>, LaneCode)>> {
+) -> Result<Option<OtherCodes>> {
     use ris_core::model::compiled::{Compiled1, Compiled2, Compiled4, Compiled8};
     macro_rules! time {
         ($model:ty) => {{
@@ -160,15 +171,25 @@ fn other_rhs_codes(
             let code = m.lane_code();
             let avx2 = match code {
                 LaneCode::Avx512 => m.clone().with_lane_code(LaneCode::Avx2).map(|m| {
-                    let mut dx = vec![0.0; <$model>::N_STATES];
-                    time_per_call(states, seconds, |x| {
+                    let n = <$model>::N_STATES;
+                    let (mut dx, mut jac) = (vec![0.0; n], DMatrix::zeros(n, n));
+                    let rhs = time_per_call(states, seconds, |x| {
                         m.rhs(x, [0.7, -0.4], &mut dx);
                         black_box(&dx);
-                    })
+                    });
+                    let jacobian = time_per_call(states, seconds, |x| {
+                        m.jacobian(x, [0.7, -0.4], &mut jac);
+                        black_box(&jac);
+                    });
+                    (rhs, jacobian)
                 }),
                 _ => None,
             };
-            Some((portable, avx2, code))
+            Some(OtherCodes {
+                portable_rhs: portable,
+                avx2,
+                code,
+            })
         }};
     }
     Ok(match sys.cabinets {
@@ -197,9 +218,9 @@ fn rhs(a: RhsArgs) -> Result<()> {
     };
     let (c_rhs, c_jac) = compiled.map_or((None, None), |(r, j, _)| (Some(r), Some(j)));
     let others = other_rhs_codes(&sys, &states, a.seconds)?;
-    let portable_rhs = others.map(|o| o.0);
-    let avx2_rhs = others.and_then(|o| o.1);
-    let code = others.map(|o| o.2.name());
+    let portable_rhs = others.map(|o| o.portable_rhs);
+    let avx2 = others.and_then(|o| o.avx2);
+    let code = others.map(|o| o.code.name());
     let out = json!({
         "cabinets": sys.cabinets,
         "n_states": geom.n_states(),
@@ -213,7 +234,8 @@ fn rhs(a: RhsArgs) -> Result<()> {
         "generic_jacobian": "dual numbers, one column per pass",
         "compiled_code": code,
         "compiled_portable_rhs_ns": portable_rhs,
-        "compiled_avx2_rhs_ns": avx2_rhs,
+        "compiled_avx2_rhs_ns": avx2.map(|a| a.0),
+        "compiled_avx2_jacobian_ns": avx2.map(|a| a.1),
         "bowl_kernel_floor_ns": floor,
         "scalar_rhs_speedup_bound": g_rhs / floor,
         "states": states.len(),

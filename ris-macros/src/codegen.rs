@@ -8,11 +8,11 @@
 //! system A p̈ = b is solved numerically (LDLᵀ, `ris_core::linalg::Spd3`); the Jacobians
 //! reuse the factorisation: ∂p̈/∂x_j = A⁻¹(∂b/∂x_j − ∂A/∂x_j p̈).
 //!
-//! The two Jacobians are emitted once and compiled twice on x86-64, portable and with AVX2,
-//! and the CPU picks at run time (`is_x86_feature_detected!`). The AVX2 copy gives the same
-//! bits (Rust never fuses a multiply and an add on its own) in fewer, three-operand
-//! instructions: 1.9× faster at N = 8, where the portable code's 92 kB run at half the
-//! speed per instruction of N = 4's; no gain at N ≤ 4, nor for the rhs.
+//! This scalar code, every bearing unrolled, is what CPUs without AVX2 and FMA run; the
+//! rhs and the state Jacobian also come as lane code (`crate::lanes`), chosen once per
+//! model (`ris_core::model::LaneCode`). The parameter Jacobian is emitted once and compiled
+//! twice on x86-64, portable and with AVX2, the CPU choosing at run time: the same bits
+//! (Rust never fuses a multiply and an add on its own) in fewer, three-operand instructions.
 
 use crate::expr::{Graph, Id, Node, Prim};
 use crate::mechanics::Derived;

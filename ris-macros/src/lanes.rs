@@ -1,5 +1,5 @@
-//! The right-hand side in AVX2 lanes: the bearing template of [`Template`] evaluated for
-//! four bearings at a time.
+//! The right-hand side and the state Jacobian in AVX2 lanes: the bearing template of
+//! [`Template`](crate::mechanics::Template) evaluated for four bearings at a time.
 //!
 //! The bearings go in groups of four (the last group of two when n = 2(N + 1) is not a
 //! multiple of four), every group unrolled with its offsets fixed. A group's ball
@@ -10,10 +10,20 @@
 //! symbols ξ, W, c and what is built from them and the run-time parameters) is computed
 //! per bearing when the model is built and stored lane by lane (`lanes`), so the lanes
 //! only do state-dependent work. The platform's own terms are evaluated once, the lane
-//! sums reduced, and the 3×3 system solved as in the scalar code.
+//! sums reduced, and the 3×3 system solved as in the scalar code. Products inside sums
+//! become fused multiply-adds, and the bowl kernels (`BowlKernel::k_avx2`, `k_dk_avx2`)
+//! come right after their arguments.
 //!
-//! Emitted once per model next to the scalar rhs, which stays the code for CPUs without
-//! AVX2; the two agree to rounding (the sums run in another order), tested in ris-core.
+//! The Jacobian: the template's derivatives by the platform's six states are summed over
+//! the lanes (the platform's columns, solved one by one), its derivatives by the bearing's
+//! own ball stay per lane (each lane is its own pair of columns, solved four at a time
+//! with A⁻¹), and the ball rates' derivatives are stored lane by lane.
+//!
+//! Each function is emitted twice, for AVX2 with FMA and, identical, for CPUs with
+//! AVX-512VL, whose 32 vector registers remove most of the spills (9-15% faster on this
+//! machine; no 512-bit instructions, the same bits). The scalar code stays the code for
+//! CPUs without AVX2 and FMA; the lanes agree with it to rounding (the sums run in
+//! another order, the multiply-adds are fused), tested in ris-core.
 
 use crate::expr::{Graph, Id, Node, Prim};
 use crate::mechanics::Derived;
@@ -1072,15 +1082,58 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
 }
 
 #[cfg(test)]
-mod probe {
-    #[test]
-    fn print_lane_code() {
-        let mut d = crate::mechanics::derive(crate::mechanics::Options {
-            cabinets: 1,
-            ball_inertia: false,
+mod tests {
+    use crate::mechanics::{Options, derive};
+
+    fn code(cabinets: usize, ball_inertia: bool) -> (String, super::LaneCode) {
+        let mut d = derive(Options {
+            cabinets,
+            ball_inertia,
         });
         let ns = d.state.len();
         let code = super::generate(&mut d, ns);
-        println!("{}", code.items);
+        (code.items.to_string(), code)
+    }
+
+    /// The part of the emitted code between two function names.
+    fn between<'a>(text: &'a str, from: &str, to: &str) -> &'a str {
+        let i = text.find(from).expect("from");
+        let j = text[i..].find(to).map_or(text.len(), |j| i + j);
+        &text[i..j]
+    }
+
+    #[test]
+    fn one_kernel_per_contact_and_group_and_no_trigonometry_in_the_lanes() {
+        // N = 1: 4 bearings, one full group; N = 2: 6, a full and a half group
+        for (n, groups, half) in [(1, 1, false), (2, 2, true), (8, 5, true)] {
+            let (text, lanes) = code(n, false);
+            let rhs = between(&text, "fn rhs_avx2", "fn rhs_avx512");
+            assert_eq!(rhs.matches("k_avx2").count(), 2 * groups, "N = {n}");
+            assert_eq!(rhs.contains("pair_mask"), half, "N = {n}");
+            // sin θ and cos θ are computed once, outside the lanes
+            assert_eq!(rhs.matches("sin_cos").count(), 1, "N = {n}");
+            assert!(!rhs.contains(". sin ()") && !rhs.contains(". cos ()"));
+            let jac = between(&text, "fn jacobian_lanes", "fn jacobian_lanes_avx512");
+            assert_eq!(jac.matches("k_dk_avx2").count(), 2 * groups, "N = {n}");
+            // the two copies are the same code
+            let other = between(&text, "fn rhs_avx512", "fn jacobian_lanes");
+            let body = |t: &str| {
+                let t = &t[t.find('{').unwrap()..];
+                t[..t.find("# [doc").unwrap_or(t.len())].to_string()
+            };
+            assert_eq!(body(rhs), body(other));
+            assert!(lanes.group_lets.0 > 0 && lanes.group_lets.1 > lanes.group_lets.0);
+        }
+    }
+
+    #[test]
+    fn massless_balls_sum_only_the_forcing_and_massive_ones_the_mass_matrix_too() {
+        let (plain, _) = code(1, false);
+        let rhs = between(&plain, "fn rhs_avx2", "fn rhs_avx512");
+        // accumulators acc6..acc8: b only
+        assert!(rhs.contains("acc6") && !rhs.contains("acc0"));
+        let (balls, _) = code(1, true);
+        let rhs = between(&balls, "fn rhs_avx2", "fn rhs_avx512");
+        assert!(rhs.contains("acc0") && rhs.contains("acc5") && rhs.contains("acc8"));
     }
 }

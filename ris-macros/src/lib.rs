@@ -16,11 +16,15 @@
 //!
 //! The work happens in ordinary modules: [`expr`] (the expression graph: build,
 //! differentiate, simplify), `mechanics` (T, V, the rolling constraint, Lagrange's
-//! equations, elimination of the multipliers) and `codegen` (the model type).
+//! equations, elimination of the multipliers; and the same equations as the platform's
+//! terms plus a per-bearing template), `codegen` (the model type, its scalar code) and
+//! `lanes` (the rhs and state Jacobian evaluating the template four bearings at a time in
+//! AVX2 lanes).
 //!
-//! On x86-64 the Jacobians are also compiled for AVX2 and chosen at run time; that call is
-//! the generated code's one `unsafe` (under `#[allow(unsafe_code)]`), so a crate using the
-//! macro may deny `unsafe_code` but not forbid it.
+//! On x86-64 the lane code (AVX2 and FMA, or AVX-512VL) and the parameter Jacobian's AVX2
+//! copy are chosen at run time; those calls and the lane code's vector loads and stores
+//! are the generated code's `unsafe` (under `#[allow(unsafe_code)]`, each with its
+//! `SAFETY` reason), so a crate using the macro may deny `unsafe_code` but not forbid it.
 
 mod codegen;
 pub(crate) mod expr;
