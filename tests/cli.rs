@@ -200,3 +200,57 @@ fn every_method_runs_from_the_command_line() {
         );
     }
 }
+
+#[test]
+fn bench_rhs_prints_one_json_line_with_both_models() {
+    let (ok, out, err) = ris(&[
+        "bench",
+        "rhs",
+        "--cabinets",
+        "2",
+        "--seconds",
+        "0.01",
+        "--states",
+        "8",
+    ]);
+    assert!(ok, "{err}");
+    assert_eq!(out.trim().lines().count(), 1, "{out}");
+    let j = json(&out);
+    for key in [
+        "compiled_rhs_ns",
+        "generic_rhs_ns",
+        "compiled_jacobian_ns",
+        "generic_jacobian_ns",
+        "compiled_portable_rhs_ns",
+        "bowl_kernel_floor_ns",
+    ] {
+        let v = j[key].as_f64().unwrap_or_else(|| panic!("{key}: {out}"));
+        assert!(v > 0.0 && v.is_finite(), "{key} = {v}");
+    }
+    let code = j["compiled_code"].as_str().unwrap();
+    assert!(["avx512", "avx2", "portable"].contains(&code), "{code}");
+    // the AVX2 copy is timed exactly when the best code is the AVX-512VL one
+    assert_eq!(
+        j["compiled_avx2_rhs_ns"].is_f64(),
+        code == "avx512",
+        "{out}"
+    );
+    // without a compiled model for N, only the generic one is timed
+    let (ok, out, err) = ris(&[
+        "bench",
+        "rhs",
+        "--cabinets",
+        "3",
+        "--seconds",
+        "0.01",
+        "--states",
+        "4",
+    ]);
+    assert!(ok, "{err}");
+    let j = json(&out);
+    assert!(
+        j["compiled_rhs_ns"].is_null() && j["compiled_code"].is_null(),
+        "{out}"
+    );
+    assert!(j["generic_rhs_ns"].as_f64().unwrap() > 0.0);
+}
