@@ -275,7 +275,36 @@ fn power(b: TokenStream, k: i32) -> TokenStream {
 }
 
 /// The upper triangle of the 3×3 mass matrix, in the order of `Derived::mass` entries used.
-const UPPER: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+pub(crate) const UPPER: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+
+/// A's upper triangle (in [`UPPER`]'s order) then b: the nine entries of A p̈ = b.
+pub(crate) fn entries(mass: &[[Id; 3]; 3], forcing: [Id; 3]) -> Vec<Id> {
+    UPPER
+        .iter()
+        .map(|(a, b)| mass[*a][*b])
+        .chain(forcing)
+        .collect()
+}
+
+/// ẋ's platform rows from the state and the solved accelerations `acc`.
+pub(crate) fn platform_rows() -> TokenStream {
+    quote! {
+        dx[0] = x[3];
+        dx[1] = x[4];
+        dx[2] = x[5];
+        dx[3] = acc[0];
+        dx[4] = acc[1];
+        dx[5] = acc[2];
+    }
+}
+
+/// The position of A_kl (either triangle) in [`UPPER`].
+pub(crate) fn upper(k: usize, l: usize) -> usize {
+    UPPER
+        .iter()
+        .position(|e| *e == (k.min(l), k.max(l)))
+        .expect("upper triangle")
+}
 
 /// One column of the platform rows of a Jacobian: solves A c = ∂b/∂ξ − (∂A/∂ξ) p̈ and stores
 /// c in rows 3..6 of the column-major array `out` from `offset` (compile-time indices).
@@ -287,20 +316,24 @@ fn solve_column(
     out: &proc_macro2::Ident,
     offset: usize,
 ) -> TokenStream {
+    let nonzero = |id: Id| (!g.is_zero(id)).then(|| v(id));
+    solve_column_with(|k| nonzero(db[k]), |e| nonzero(da[e]), out, offset)
+}
+
+/// [`solve_column`] given the entries of ∂b/∂ξ (`db(k)`, k = 0..3) and of ∂A/∂ξ's upper
+/// triangle (`da(e)`, e indexing [`UPPER`]) as code, `None` where zero.
+pub(crate) fn solve_column_with(
+    db: impl Fn(usize) -> Option<TokenStream>,
+    da: impl Fn(usize) -> Option<TokenStream>,
+    out: &proc_macro2::Ident,
+    offset: usize,
+) -> TokenStream {
     let rows: Vec<TokenStream> = (0..3)
-        .map(|p| {
-            let mut terms = Vec::new();
-            if !g.is_zero(db[p]) {
-                terms.push(v(db[p]));
-            }
+        .map(|k| {
+            let mut terms: Vec<TokenStream> = db(k).into_iter().collect();
             for l in 0..3 {
-                let e = UPPER
-                    .iter()
-                    .position(|(a, b)| (*a, *b) == (p.min(l), p.max(l)))
-                    .expect("upper triangle");
-                if !g.is_zero(da[e]) {
-                    let a = v(da[e]);
-                    terms.push(quote!(-(#a * acc[#l])));
+                if let Some(a) = da(upper(k, l)) {
+                    terms.push(quote!(-((#a) * acc[#l])));
                 }
             }
             if terms.is_empty() {
@@ -758,6 +791,7 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
         },
         false,
     );
+    let platform_rows = platform_rows();
     let crate::lanes::LaneCode {
         field_type: lane_field,
         items: lane_items,
@@ -875,12 +909,7 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 #rhs_work
                 #(#rhs_lets)*
                 #rhs_solve
-                dx[0] = x[3];
-                dx[1] = x[4];
-                dx[2] = x[5];
-                dx[3] = acc[0];
-                dx[4] = acc[1];
-                dx[5] = acc[2];
+                #platform_rows
                 #(#rate_stores)*
             }
 

@@ -25,6 +25,7 @@
 //! CPUs without AVX2 and FMA; the lanes agree with it to rounding (the sums run in
 //! another order, the multiply-adds are fused), tested in ris-core.
 
+use crate::codegen::{entries, platform_rows, solve_column_with, upper};
 use crate::expr::{Graph, Id, Node, Prim};
 use crate::mechanics::Derived;
 use proc_macro2::{Literal, TokenStream};
@@ -408,17 +409,6 @@ impl<'a> Emitter<'a> {
     }
 }
 
-/// The upper triangle of the 3×3 mass matrix, row-major.
-const UPPER: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
-
-/// The position of A_kl (either triangle) in [`UPPER`].
-fn upper(k: usize, l: usize) -> usize {
-    UPPER
-        .iter()
-        .position(|e| *e == (k.min(l), k.max(l)))
-        .expect("upper triangle")
-}
-
 /// What the lane code adds to a model.
 pub struct LaneCode {
     /// `lanes: [[f64; 4]; K]`, the struct field's type.
@@ -450,22 +440,12 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
 
     // the template's entries E = (A_00, A_01, A_02, A_11, A_12, A_22, b_0, b_1, b_2): the
     // nonzero ones are summed over the lanes
-    let entries: Vec<Id> = UPPER
-        .iter()
-        .map(|(a, b)| t.mass[*a][*b])
-        .chain(t.forcing)
-        .collect();
-    let sums: Vec<(usize, Id)> = entries
-        .iter()
-        .copied()
+    let sums: Vec<(usize, Id)> = entries(&t.mass, t.forcing)
+        .into_iter()
         .enumerate()
         .filter(|(_, id)| !g.is_zero(*id))
         .collect();
-    let platform: Vec<Id> = UPPER
-        .iter()
-        .map(|(a, b)| t.platform_mass[*a][*b])
-        .chain(t.platform_forcing)
-        .collect();
+    let platform = entries(&t.platform_mass, t.platform_forcing);
     // their derivatives by the platform's state (6) and the bearing's ball (2)
     let vars: Vec<Id> = pvars.iter().copied().chain(t.r).collect();
     let d_sums: Vec<Vec<Id>> = sums
@@ -856,35 +836,10 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
         }
         (!parts.is_empty()).then(|| quote!(#(#parts)+*))
     };
-    let mut platform_cols = Vec::new();
-    for j in 0..6 {
-        let rows: Vec<TokenStream> = (0..3)
-            .map(|k| {
-                let mut terms = Vec::new();
-                if let Some(b) = d_total(6 + k, j) {
-                    terms.push(b);
-                }
-                for l in 0..3 {
-                    if let Some(a) = d_total(upper(k, l), j) {
-                        terms.push(quote!(-((#a) * acc[#l])));
-                    }
-                }
-                if terms.is_empty() {
-                    quote!(0.0f64)
-                } else {
-                    quote!(#(#terms)+*)
-                }
-            })
-            .collect();
-        let (r0, r1, r2) = (&rows[0], &rows[1], &rows[2]);
-        let (i3, i4, i5) = (3 + j * ns, 4 + j * ns, 5 + j * ns);
-        platform_cols.push(quote! {
-            let c = lu.solve([#r0, #r1, #r2]);
-            js[#i3] = c[0];
-            js[#i4] = c[1];
-            js[#i5] = c[2];
-        });
-    }
+    let js = format_ident!("js");
+    let platform_cols: Vec<TokenStream> = (0..6)
+        .map(|j| solve_column_with(|k| d_total(6 + k, j), |e| d_total(e, j), &js, j * ns))
+        .collect();
     // the balls' columns: A⁻¹ (∂b/∂r_i − ∂A/∂r_i p̈), each lane its own column
     let own = |e: usize, gi: usize, c: usize| -> Option<TokenStream> {
         sums.iter().position(|(k, _)| *k == e).and_then(|si| {
@@ -967,6 +922,7 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
         let (sin_th, cos_th) = x[2].sin_cos();
     };
     let nsq = ns * ns;
+    let platform_rows = platform_rows();
     let rhs_body = quote! {
             #helpers
             #mask
@@ -975,12 +931,7 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
             #(#platform_loads)*
             #(#platform_stmts)*
             #rhs_solve
-            dx[0] = x[3];
-            dx[1] = x[4];
-            dx[2] = x[5];
-            dx[3] = acc[0];
-            dx[4] = acc[1];
-            dx[5] = acc[2];
+            #platform_rows
     };
     let jac_body = quote! {
             #helpers
@@ -1006,40 +957,39 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
     };
     // each twice: for AVX2 and FMA, and the same code where AVX-512VL gives it 32 vector
     // registers instead of 16 (no 512-bit instructions: the same lanes, fewer spills)
-    let rhs_fns = quote! {
-        /// ẋ with the bearings in AVX2 lanes, four at a time.
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma")]
-        #[allow(unsafe_code, clippy::all)]
-        fn rhs_avx2(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
-            #rhs_body
-        }
+    let twice = |(name, name512): (&str, &str), doc: &str, out: TokenStream, body: &TokenStream| {
+        let (avx2, avx512) = (format_ident!("{name}"), format_ident!("{name512}"));
+        let doc512 = format!("[`Self::{name}`] with AVX-512VL's 32 registers.");
+        quote! {
+            #[doc = #doc]
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2,fma")]
+            #[allow(unsafe_code, clippy::all)]
+            fn #avx2(&self, x: &[f64; #ns], ag: [f64; 2], #out) {
+                #body
+            }
 
-        /// [`Self::rhs_avx2`] with AVX-512VL's 32 registers.
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
-        #[allow(unsafe_code, clippy::all)]
-        fn rhs_avx512(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
-            #rhs_body
+            #[doc = #doc512]
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+            #[allow(unsafe_code, clippy::all)]
+            fn #avx512(&self, x: &[f64; #ns], ag: [f64; 2], #out) {
+                #body
+            }
         }
     };
-    let jac_fns = quote! {
-        /// ∂f/∂x (column-major) with the bearings in AVX2 lanes, four at a time.
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma")]
-        #[allow(unsafe_code, clippy::all)]
-        fn jacobian_lanes(&self, x: &[f64; #ns], ag: [f64; 2], js: &mut [f64; #nsq]) {
-            #jac_body
-        }
-
-        /// [`Self::jacobian_lanes`] with AVX-512VL's 32 registers.
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
-        #[allow(unsafe_code, clippy::all)]
-        fn jacobian_lanes_avx512(&self, x: &[f64; #ns], ag: [f64; 2], js: &mut [f64; #nsq]) {
-            #jac_body
-        }
-    };
+    let rhs_fns = twice(
+        ("rhs_avx2", "rhs_avx512"),
+        "ẋ with the bearings in AVX2 lanes, four at a time.",
+        quote!(dx: &mut [f64; #ns]),
+        &rhs_body,
+    );
+    let jac_fns = twice(
+        ("jacobian_lanes", "jacobian_lanes_avx512"),
+        "∂f/∂x (column-major) with the bearings in AVX2 lanes, four at a time.",
+        quote!(js: &mut [f64; #nsq]),
+        &jac_body,
+    );
     let items = quote! {
         /// Each bearing's values of the template's lane symbols (ξ_x, ξ_y, W, c).
         fn lane_inputs(params: &[f64; #np]) -> [[f64; 4]; #n] {

@@ -111,6 +111,46 @@ fn dot(g: &mut Graph, a: V2, b: V2) -> Id {
     g.add2(x, y)
 }
 
+/// q = u + (R_θ − I)ξ − r: where the upper bowl's centre has moved relative to the ball.
+fn contact(g: &mut Graph, rot: &dyn Fn(&mut Graph, V2) -> V2, u: V2, xi: V2, r: V2) -> V2 {
+    let rx = rot(g, xi);
+    let a = g.add(vec![u[0], rx[0]]);
+    let a = g.sub(a, xi[0]);
+    let a = g.sub(a, r[0]);
+    let b = g.add(vec![u[1], rx[1]]);
+    let b = g.sub(b, xi[1]);
+    let b = g.sub(b, r[1]);
+    [a, b]
+}
+
+/// The rolling constraint, Eq. (2): ṙ = ½ (u̇ + θ̇ D w), w = ξ + r − u.
+fn rolling_rate(g: &mut Graph, xi: V2, r: V2, u: V2, (v, om): (V2, Id), half: Id) -> V2 {
+    let wx = g.add(vec![xi[0], r[0]]);
+    let wx = g.sub(wx, u[0]);
+    let wy = g.add(vec![xi[1], r[1]]);
+    let wy = g.sub(wy, u[1]);
+    let dw = [g.neg(wy), wx];
+    let a = g.mul2(om, dw[0]);
+    let b = g.mul2(om, dw[1]);
+    let sx = g.add2(v[0], a);
+    let sy = g.add2(v[1], b);
+    [g.mul2(half, sx), g.mul2(half, sy)]
+}
+
+/// One ball's kinetic energy: ½ m_b |v_g + ṙ|² and ½ I_b ω_b², I_b = 2/5 m_b ρ_b² and
+/// ω_b = |ṙ|/ρ_b (a solid sphere rolling without slipping).
+fn ball_kinetic(g: &mut Graph, vg: V2, rd: V2, (mb, rb): (Id, Id), half: Id) -> [Id; 2] {
+    let vb = [g.add2(vg[0], rd[0]), g.add2(vg[1], rd[1])];
+    let vb2 = dot(g, vb, vb);
+    let translation = g.mul(vec![half, mb, vb2]);
+    let rd2 = dot(g, rd, rd);
+    let rb2 = g.mul2(rb, rb);
+    let two_fifths = g.cst(0.4);
+    let ib = g.mul(vec![two_fifths, mb, rb2]);
+    let w2 = g.div(rd2, rb2);
+    [translation, g.mul(vec![half, ib, w2])]
+}
+
 /// Derives the equations of motion for `opts`.
 pub fn derive(opts: Options) -> Derived {
     let n_cab = opts.cabinets;
@@ -179,16 +219,7 @@ pub fn derive(opts: Options) -> Derived {
     };
     // q_i = u + (R − I) ξ_i − r_i
     let qv: Vec<V2> = (0..n)
-        .map(|i| {
-            let rx = rot(&mut g, xi[i]);
-            let a = g.add(vec![ux, rx[0]]);
-            let a = g.sub(a, xi[i][0]);
-            let a = g.sub(a, r[i][0]);
-            let b = g.add(vec![uy, rx[1]]);
-            let b = g.sub(b, xi[i][1]);
-            let b = g.sub(b, r[i][1]);
-            [a, b]
-        })
+        .map(|i| contact(&mut g, &rot, [ux, uy], xi[i], r[i]))
         .collect();
 
     // --- potential energy, Eqs. (1), (5)-(7)
@@ -265,16 +296,7 @@ pub fn derive(opts: Options) -> Derived {
     let rd: Vec<V2> = (0..n).map(|i| [qd[3 + 2 * i], qd[4 + 2 * i]]).collect();
     if let Some((mb, rb)) = ball {
         for rdi in &rd {
-            let vb = [g.add2(vg[0], rdi[0]), g.add2(vg[1], rdi[1])];
-            let vb2 = dot(&mut g, vb, vb);
-            t_terms.push(g.mul(vec![half, mb, vb2]));
-            // ½ I_b ω_b² with I_b = 2/5 m_b ρ_b², ω_b = |ṙ| / ρ_b
-            let rd2 = dot(&mut g, *rdi, *rdi);
-            let rb2 = g.mul2(rb, rb);
-            let two_fifths = g.cst(0.4);
-            let ib = g.mul(vec![two_fifths, mb, rb2]);
-            let w2 = g.div(rd2, rb2);
-            t_terms.push(g.mul(vec![half, ib, w2]));
+            t_terms.extend(ball_kinetic(&mut g, vg, *rdi, (mb, rb), half));
         }
     }
     let kinetic_full = g.add(t_terms);
@@ -290,18 +312,7 @@ pub fn derive(opts: Options) -> Derived {
 
     // --- the rolling constraint, Eq. (2): ṙ_i = ½ (u̇ + θ̇ D w_i), w_i = ξ_i + r_i − u
     let ball_rates: Vec<V2> = (0..n)
-        .map(|i| {
-            let wx = g.add(vec![xi[i][0], r[i][0]]);
-            let wx = g.sub(wx, ux);
-            let wy = g.add(vec![xi[i][1], r[i][1]]);
-            let wy = g.sub(wy, uy);
-            let dw = [g.neg(wy), wx];
-            let a = g.mul2(om, dw[0]);
-            let b = g.mul2(om, dw[1]);
-            let sx = g.add2(vx, a);
-            let sy = g.add2(vy, b);
-            [g.mul2(half, sx), g.mul2(half, sy)]
-        })
+        .map(|i| rolling_rate(&mut g, xi[i], r[i], [ux, uy], ([vx, vy], om), half))
         .collect();
 
     let coords = Coords {
@@ -349,16 +360,7 @@ pub fn derive(opts: Options) -> Derived {
         g.param_symbol("lane_damping"),
     ];
     let lxi = [lane[0], lane[1]];
-    let rxi = rot(&mut g, lxi);
-    let tq = {
-        let a = g.add(vec![ux, rxi[0]]);
-        let a = g.sub(a, lxi[0]);
-        let a = g.sub(a, tr[0]);
-        let b = g.add(vec![uy, rxi[1]]);
-        let b = g.sub(b, lxi[1]);
-        let b = g.sub(b, tr[1]);
-        [a, b]
-    };
+    let tq = contact(&mut g, &rot, [ux, uy], lxi, tr);
     let tr2 = dot(&mut g, tr, tr);
     let tq2 = dot(&mut g, tq, tq);
     let thr = g.prim(Prim::Height, tr2);
@@ -368,32 +370,13 @@ pub fn derive(opts: Options) -> Derived {
     let mut tt_terms = Vec::new();
     if let Some((mb, rb)) = ball {
         tv_terms.push(g.mul(vec![mb, grav, thr]));
-        let vb = [g.add2(vg[0], trd[0]), g.add2(vg[1], trd[1])];
-        let vb2 = dot(&mut g, vb, vb);
-        tt_terms.push(g.mul(vec![half, mb, vb2]));
-        let rd2 = dot(&mut g, trd, trd);
-        let rb2 = g.mul2(rb, rb);
-        let two_fifths = g.cst(0.4);
-        let ib = g.mul(vec![two_fifths, mb, rb2]);
-        let w2 = g.div(rd2, rb2);
-        tt_terms.push(g.mul(vec![half, ib, w2]));
+        tt_terms.extend(ball_kinetic(&mut g, vg, trd, (mb, rb), half));
     }
     let tv = g.add(tv_terms);
     let tt = g.add(tt_terms);
     let trd2 = dot(&mut g, trd, trd);
     let tf = g.mul(vec![half, lane[3], trd2]);
-    let trate = {
-        let wx = g.add(vec![lxi[0], tr[0]]);
-        let wx = g.sub(wx, ux);
-        let wy = g.add(vec![lxi[1], tr[1]]);
-        let wy = g.sub(wy, uy);
-        let dw = [g.neg(wy), wx];
-        let a = g.mul2(om, dw[0]);
-        let b = g.mul2(om, dw[1]);
-        let sx = g.add2(vx, a);
-        let sy = g.add2(vy, b);
-        [g.mul2(half, sx), g.mul2(half, sy)]
-    };
+    let trate = rolling_rate(&mut g, lxi, tr, [ux, uy], ([vx, vy], om), half);
     let bearing_coords = Coords {
         q: vec![ux, uy, th, tr[0], tr[1]],
         qd: vec![vx, vy, om, trd[0], trd[1]],
