@@ -20,8 +20,8 @@
 //! with A⁻¹), and the ball rates' derivatives are stored lane by lane.
 //!
 //! Each function is emitted twice, for AVX2 with FMA and, identical, for CPUs with
-//! AVX-512VL, whose 32 vector registers remove most of the spills (9-15% faster on this
-//! machine; no 512-bit instructions, the same bits). The scalar code stays the code for
+//! AVX-512VL, whose 32 vector registers remove most of the spills (up to 10% faster on
+//! this machine; no 512-bit instructions, the same bits). The scalar code stays the code for
 //! CPUs without AVX2 and FMA; the lanes agree with it to rounding (the sums run in
 //! another order, the multiply-adds are fused), tested in ris-core.
 
