@@ -65,12 +65,14 @@ fn print_sizes() {
         let text = ts.to_string();
         println!(
             "expansion N={n}: graph_nodes={} rhs_lets={} jacobian_lets={} precomputed={} \
-             jacobian_nonzeros={} bytes={} lines={} semicolons={} (one expansion {:.1} ms)",
+             jacobian_nonzeros={} lane_group_lets={:?} bytes={} lines={} semicolons={} \
+             (one expansion {:.1} ms)",
             s.graph_nodes,
             s.rhs_lets,
             s.jacobian_lets,
             s.precomputed,
             s.jacobian_nonzeros,
+            s.lane_group_lets,
             text.len(),
             text.lines().count(),
             text.matches(';').count(),

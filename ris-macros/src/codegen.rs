@@ -286,6 +286,25 @@ pub(crate) fn entries(mass: &[[Id; 3]; 3], forcing: [Id; 3]) -> Vec<Id> {
         .collect()
 }
 
+/// ∂root/∂var for every root (rows) and var (columns).
+pub(crate) fn gradients(g: &mut Graph, roots: &[Id], vars: &[Id]) -> Vec<Vec<Id>> {
+    roots
+        .iter()
+        .map(|r| vars.iter().map(|v| g.diff(*r, *v)).collect())
+        .collect()
+}
+
+/// The start of a column-major state Jacobian `js`: zero, but for ∂ẋ_k/∂x_{k+3} = 1 (the
+/// platform's positions are rates of its velocities).
+pub(crate) fn jacobian_start(ns: usize) -> TokenStream {
+    quote! {
+        js.fill(0.0);
+        js[3 * #ns] = 1.0;
+        js[1 + 4 * #ns] = 1.0;
+        js[2 + 5 * #ns] = 1.0;
+    }
+}
+
 /// ẋ's platform rows from the state and the solved accelerations `acc`.
 pub(crate) fn platform_rows() -> TokenStream {
     quote! {
@@ -445,28 +464,13 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
     let forcing = d.forcing;
     let rates: Vec<Id> = d.ball_rates.iter().flatten().copied().collect();
     let g = &mut d.g;
-    let d_f: Vec<Vec<Id>> = forcing
-        .iter()
-        .map(|f| states.iter().map(|x| g.diff(*f, *x)).collect())
-        .collect();
-    let d_a: Vec<Vec<Id>> = mass_u
-        .iter()
-        .map(|a| states.iter().map(|x| g.diff(*a, *x)).collect())
-        .collect();
-    let d_r: Vec<Vec<Id>> = rates
-        .iter()
-        .map(|r| states.iter().map(|x| g.diff(*r, *x)).collect())
-        .collect();
+    let d_f = gradients(g, &forcing, &states);
+    let d_a = gradients(g, &mass_u, &states);
+    let d_r = gradients(g, &rates, &states);
     let mut pj_syms: Vec<Id> = d.sym.bowl.to_vec();
     pj_syms.extend(&d.sym.damping);
-    let pf: Vec<Vec<Id>> = forcing
-        .iter()
-        .map(|f| pj_syms.iter().map(|p| g.diff(*f, *p)).collect())
-        .collect();
-    let pa: Vec<Vec<Id>> = mass_u
-        .iter()
-        .map(|a| pj_syms.iter().map(|p| g.diff(*a, *p)).collect())
-        .collect();
+    let pf = gradients(g, &forcing, &pj_syms);
+    let pa = gradients(g, &mass_u, &pj_syms);
     // every root of every function
     let rhs_roots: Vec<Id> = mass_u
         .iter()
@@ -756,6 +760,7 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
     } else {
         "compiled"
     };
+    let jac_start = jacobian_start(ns);
     let jac_fns = dispatched(
         "jacobian",
         "∂f/∂x into a dense n × n matrix (entries outside [`Self::JACOBIAN_SPARSITY`] are zero).",
@@ -767,10 +772,7 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             #jac_work
             #(#jac_lets)*
             #jac_solve
-            js.fill(0.0);
-            js[3 * #ns] = 1.0;
-            js[1 + 4 * #ns] = 1.0;
-            js[2 + 5 * #ns] = 1.0;
+            #jac_start
             #(#jac_cols)*
         },
         true,

@@ -25,7 +25,7 @@
 //! CPUs without AVX2 and FMA; the lanes agree with it to rounding (the sums run in
 //! another order, the multiply-adds are fused), tested in ris-core.
 
-use crate::codegen::{entries, platform_rows, solve_column_with, upper};
+use crate::codegen::{entries, gradients, jacobian_start, platform_rows, solve_column_with, upper};
 use crate::expr::{Graph, Id, Node, Prim};
 use crate::mechanics::Derived;
 use proc_macro2::{Literal, TokenStream};
@@ -227,29 +227,35 @@ impl<'a> Emitter<'a> {
         out
     }
 
-    /// Whether a sum takes the product `id` into a fused multiply-add: a product computed
-    /// here (not read) of at least two values, or of one and a coefficient.
-    fn is_fused(&self, id: Id) -> bool {
-        if self.mode != Mode::Lanes || self.bound.contains(&id) {
-            return false;
+    /// A product computed here (not read) as its coefficient, how many of its factors are
+    /// values (not constants), and how many of those are in its numerator.
+    fn product_shape(&self, id: Id) -> Option<(f64, usize, usize)> {
+        if self.bound.contains(&id) || !matches!(self.g.node(id), Node::Mul(_)) {
+            return None;
         }
-        let Node::Mul(_) = self.g.node(id) else {
-            return false;
-        };
         let children = self.children(id);
         let coef: f64 = children
             .iter()
             .filter_map(|f| self.g.as_const(*f))
             .product();
-        let num = children
-            .iter()
+        let values = children.iter().filter(|f| self.g.as_const(**f).is_none());
+        let numerator = values
+            .clone()
             .filter(|f| match self.g.node(**f) {
-                Node::Const(_) => false,
                 Node::Pow(_, k) => *k > 0 || self.bound.contains(f),
                 _ => true,
             })
             .count();
-        num >= 2 || (num == 1 && coef.abs() != 1.0)
+        Some((coef, values.count(), numerator))
+    }
+
+    /// Whether a sum takes the product `id` into a fused multiply-add: a product computed
+    /// here (not read) of at least two values, or of one and a coefficient.
+    fn is_fused(&self, id: Id) -> bool {
+        match (self.mode, self.product_shape(id)) {
+            (Mode::Lanes, Some((coef, _, num))) => num >= 2 || (num == 1 && coef.abs() != 1.0),
+            _ => false,
+        }
     }
 
     /// acc ± (the product `id`), fused.
@@ -266,15 +272,8 @@ impl<'a> Emitter<'a> {
 
     /// Whether `id` is a product with a negative coefficient computed here (not read).
     fn is_negated(&self, id: Id) -> bool {
-        if self.bound.contains(&id) || !matches!(self.g.node(id), Node::Mul(_)) {
-            return false;
-        }
-        let children = self.children(id);
-        let coef: f64 = children
-            .iter()
-            .filter_map(|f| self.g.as_const(*f))
-            .product();
-        coef < 0.0 && children.iter().any(|f| self.g.as_const(*f).is_none())
+        self.product_shape(id)
+            .is_some_and(|(coef, values, _)| coef < 0.0 && values > 0)
     }
 
     /// A negated product (see [`Self::is_negated`]) as its positive value.
@@ -448,20 +447,10 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
     let platform = entries(&t.platform_mass, t.platform_forcing);
     // their derivatives by the platform's state (6) and the bearing's ball (2)
     let vars: Vec<Id> = pvars.iter().copied().chain(t.r).collect();
-    let d_sums: Vec<Vec<Id>> = sums
-        .iter()
-        .map(|(_, e)| vars.iter().map(|v| g.diff(*e, *v)).collect())
-        .collect();
-    let d_rates: Vec<Vec<Id>> = t
-        .rates
-        .iter()
-        .map(|r| vars.iter().map(|v| g.diff(*r, *v)).collect())
-        .collect();
-    let d_platform: Vec<Vec<Id>> = platform
-        .iter()
-        .map(|e| pvars.iter().map(|v| g.diff(*e, *v)).collect())
-        .collect();
-
+    let sum_ids: Vec<Id> = sums.iter().map(|(_, id)| *id).collect();
+    let d_sums = gradients(g, &sum_ids, &vars);
+    let d_rates = gradients(g, &t.rates, &vars);
+    let d_platform = gradients(g, &platform, &pvars);
     let mut rhs_roots: Vec<Id> = sums.iter().map(|(_, id)| *id).collect();
     rhs_roots.extend(t.rates);
     let mut jac_roots: Vec<Id> = sums.iter().map(|(_, id)| *id).collect();
@@ -541,12 +530,13 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
     let g = &*g;
     let children_of = |id: Id| splits.get(&id).cloned().unwrap_or_else(|| g.children(id));
     let is_static = |c: &Id| !dynamic.get(c).copied().unwrap_or(false) && g.as_const(*c).is_none();
+    let root_set: HashSet<Id> = roots.iter().copied().collect();
     let mut statics = BTreeSet::new();
     for id in &order {
         if dynamic[id] && !input_ids.contains(id) {
             statics.extend(children_of(*id).into_iter().filter(|c| is_static(c)));
         }
-        if roots.contains(id) && is_static(id) {
+        if root_set.contains(id) && is_static(id) {
             statics.insert(*id);
         }
     }
@@ -922,7 +912,7 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
         let (sin_th, cos_th) = x[2].sin_cos();
     };
     let nsq = ns * ns;
-    let platform_rows = platform_rows();
+    let (platform_rows, jac_start) = (platform_rows(), jacobian_start(ns));
     let rhs_body = quote! {
             #helpers
             #mask
@@ -936,10 +926,7 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
     let jac_body = quote! {
             #helpers
             #mask
-            js.fill(0.0);
-            js[3 * #ns] = 1.0;
-            js[1 + 4 * #ns] = 1.0;
-            js[2 + 5 * #ns] = 1.0;
+            #jac_start
             let mut tmp = [0.0f64; 4];
             let mut own = [_mm256_setzero_pd(); #own_len];
             #(#zeroed)*
