@@ -3,14 +3,18 @@
 use crate::args::BaseSystemArgs;
 use anyhow::{Context, Result};
 use ris_calibrate::params::{apply_bounds, parse_fit};
-use ris_calibrate::{Channel, FitSettings, FreeResponseRecord, JacobianSource, Problem, fit};
+use ris_calibrate::{
+    Channel, FitSettings, FreeResponseRecord, JacobianSource, Problem, StartFrom, fit,
+};
 use ris_core::integrate::Tolerances;
+use ris_core::record::Interpolation;
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// Fit parameters (slope, radius, lip_radius, damping_scale, damping_law, damping_plank) to
+/// Fit parameters (slope, radius, lip_radius, lip_slope, hertz_k, damping_scale, damping_law,
+/// damping_plank) to
 /// free-response records by bounded trust-region Gauss–Newton (each step solved by
 /// clarabel), with the Jacobian from forward sensitivities.
 ///
@@ -32,7 +36,7 @@ pub struct Args {
     /// e_y in m for records that do not say.
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     ey: Option<f64>,
-    /// Parameters to fit: slope, radius, lip_radius, damping_scale, damping_law, damping_plank.
+    /// Parameters to fit: slope, radius, lip_radius, lip_slope, hertz_k, damping_scale, damping_law, damping_plank.
     #[arg(long, value_name = "LIST", default_value = "slope,damping_scale")]
     fit: String,
     /// Bounds, e.g. slope=0.05:0.2,damping_scale=0:5 (either side may be empty).
@@ -45,8 +49,20 @@ pub struct Args {
     #[arg(long, value_name = "T0:T1")]
     window: Option<String>,
     /// Jacobian: sensitivity (forward sensitivity equations) or fd (central differences).
-    #[arg(long, default_value = "sensitivity", value_parser = ["sensitivity", "fd"])]
-    jacobian: String,
+    #[arg(long, value_enum, default_value_t = Jacobian::Sensitivity)]
+    jacobian: Jacobian,
+    /// How the table input's samples are joined: cubic (ENO: keeps a sampled pulse's
+    /// velocity) or linear. Default: what the record declares (`# input_interpolation`),
+    /// else cubic.
+    #[arg(long, value_enum, value_name = "KIND")]
+    input_interpolation: Option<InputInterpolation>,
+    /// Where the fit starts: record (slope from the measured half periods, damping by a
+    /// line search on the first cycles) or system (the values given by --system and flags).
+    #[arg(long, value_enum, default_value_t = Start::Record)]
+    start: Start,
+    /// Fit the whole window at once instead of the first cycles first, doubling.
+    #[arg(long)]
+    no_continuation: bool,
     /// Iteration limit.
     #[arg(long, default_value_t = 40)]
     max_iterations: usize,
@@ -61,7 +77,65 @@ pub struct Args {
     plot: Option<PathBuf>,
 }
 
+/// The Jacobian's source, as a flag.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Jacobian {
+    /// Forward sensitivity equations.
+    Sensitivity,
+    /// Central differences of whole runs.
+    Fd,
+}
+
+/// The input interpolation, as a flag.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InputInterpolation {
+    /// Straight lines between samples.
+    Linear,
+    /// Harten's cubic ENO interpolant.
+    Cubic,
+}
+
+/// The start, as a flag.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Start {
+    /// Read from the record.
+    Record,
+    /// The system's values.
+    System,
+}
+
+/// Names the flag behind a library error's field.
+pub fn with_flags(e: ris_calibrate::Error) -> anyhow::Error {
+    let ris_calibrate::Error::Invalid { field, message } = &e else {
+        return e.into();
+    };
+    let flag = match field.as_str() {
+        "fit" | "params" => "--fit",
+        "bounds" => "--bounds",
+        "window" => "--window",
+        "noise" => "--noise",
+        "problems" => "--record",
+        "jacobian" => "--jacobian",
+        "fs_hz" => "--fs",
+        "duration_s" => "--duration",
+        "noise_disp_m" => "--noise-disp",
+        "noise_rot_rad" => "--noise-rot",
+        "noise_acc_g" => "--noise-acc",
+        "noise_input_g" => "--noise-input",
+        "pulse_velocity_m_s" => "--pulse-velocity",
+        _ => return e.into(),
+    };
+    anyhow::anyhow!("{flag}: {message}")
+}
+
 pub fn run(a: Args) -> Result<()> {
+    run_inner(a).map_err(|e| match e.downcast::<ris_calibrate::Error>() {
+        Ok(e) => with_flags(e),
+        Err(e) => e,
+    })
+}
+
+fn run_inner(a: Args) -> Result<()> {
     let start = Instant::now();
     let base = a.system.build_unchecked()?;
     let mut given = BTreeMap::new();
@@ -110,7 +184,14 @@ pub fn run(a: Args) -> Result<()> {
         sys.ex_m = rec.ex_m.unwrap_or(sys.ex_m);
         sys.validate()
             .with_context(|| format!("system for {}", path.display()))?;
-        problems.push(Problem::new(rec, sys, window, &given)?);
+        let mut problem = Problem::new(rec, sys, window, &given)?;
+        if let Some(i) = a.input_interpolation {
+            problem = problem.with_interpolation(match i {
+                InputInterpolation::Linear => Interpolation::Linear,
+                InputInterpolation::Cubic => Interpolation::Cubic,
+            });
+        }
+        problems.push(problem);
     }
     let planks = problems[0].system.cabinets + 1;
     let mut params = parse_fit(&a.fit, planks)?;
@@ -118,14 +199,21 @@ pub fn run(a: Args) -> Result<()> {
     let settings = FitSettings {
         max_iterations: a.max_iterations,
         tol: Tolerances::new(a.rtol, a.rtol * 1e-3),
-        jacobian: if a.jacobian == "fd" {
-            JacobianSource::FiniteDifference
-        } else {
-            JacobianSource::Sensitivity
+        jacobian: match a.jacobian {
+            Jacobian::Fd => JacobianSource::FiniteDifference,
+            Jacobian::Sensitivity => JacobianSource::Sensitivity,
         },
+        start: match a.start {
+            Start::Record => StartFrom::Record,
+            Start::System => StartFrom::System,
+        },
+        continuation: !a.no_continuation,
         ..FitSettings::default()
     };
     let report = fit(&problems, &params, &settings)?;
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
     if let Some(path) = &a.plot {
         let fitted =
             ris_calibrate::fit::fitted_channels(&problems, &params, &report, &settings.tol)?;

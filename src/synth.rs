@@ -49,6 +49,14 @@ pub struct FreeArgs {
     /// the sampling error of 20 ms pulses at --fs).
     #[arg(long)]
     analytic_input: bool,
+    /// The table's coasting velocity (m/s); above about 1 m/s the balls reach the lip.
+    #[arg(
+        long,
+        value_name = "M_PER_S",
+        default_value_t = 0.75,
+        allow_negative_numbers = true
+    )]
+    pulse_velocity: f64,
     /// Seed of the noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -100,21 +108,37 @@ fn free_response(a: FreeArgs) -> Result<()> {
         noise_acc_g: a.noise_acc,
         noise_input_g: a.noise_input,
         analytic_input: a.analytic_input,
+        pulse_velocity_m_s: a.pulse_velocity,
         seed: a.seed,
     };
-    let rec = free_response(&sys, &spec)?;
+    let rec = free_response(&sys, &spec).map_err(crate::calibrate::with_flags)?;
     let args: Vec<String> = std::env::args().skip(1).collect();
     let command = format!("ris {}", args.join(" "));
     let comments = vec![
-        "SYNTHETIC free-response record made by ris (the MODEL-NOTES table pulse: at t = 0.1 s a 20 ms half-sine to 0.75 m/s, 0.18 s coasting, a 20 ms half-sine stop; 0.15 m).".to_string(),
-        format!("True parameters: slope = {}, radius_m = {}, lip_radius_m = {}, damping = {} x {}.", sys.bowl.slope, sys.bowl.radius_m, sys.bowl.lip_radius_m, sys.damping.scale, sys.damping.model.name()),
+        format!(
+            "SYNTHETIC free-response record made by ris (the MODEL-NOTES table pulse: at t = 0.1 s a 20 ms half-sine to {v} m/s, 0.18 s coasting, a 20 ms half-sine stop; {d} m).",
+            v = a.pulse_velocity,
+            d = a.pulse_velocity * 0.2
+        ),
+        format!(
+            "True parameters: slope = {}, radius_m = {}, lip_radius_m = {}, damping = {} x {}.",
+            sys.bowl.slope,
+            sys.bowl.radius_m,
+            sys.bowl.lip_radius_m,
+            sys.damping.scale,
+            sys.damping.model.name()
+        ),
         format!(
             "Sampled at {} Hz; noise 1 sigma: ux, uy {} m (string potentiometers), theta {} rad, ax_g, ay_g {} g (accelerometers), table input {} g; seed {}.",
             a.fs, a.noise_disp, a.noise_rot, a.noise_acc, a.noise_input, a.seed
         ),
         format!(
             "The model was driven by {}.",
-            if a.analytic_input { "the closed-form pulse (the agx, agy samples are that pulse sampled)" } else { "the logged input: agx, agy below (noise-free), linear between samples; each half-sine's samples scaled so that their interpolant reaches 0.75 m/s and stops exactly" }
+            if a.analytic_input {
+                "the closed-form pulse (the agx, agy samples are that pulse sampled)"
+            } else {
+                "the logged input: agx, agy below (noise-free), linear between samples; each half-sine's samples scaled so that their interpolant reaches the coasting velocity and stops exactly"
+            }
         ),
         format!("Made by: {command}"),
     ];

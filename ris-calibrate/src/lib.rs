@@ -27,5 +27,8 @@ pub mod residuals;
 pub mod synth;
 
 pub use error::{Error, Result};
-pub use fit::{FitSettings, JacobianSource, Problem, Report, Status, fit};
+pub use fit::{
+    DEFAULT_INTERPOLATION, FitSettings, JacobianSource, Problem, Report, StageReport, StartFrom,
+    Status, fit,
+};
 pub use record::{Channel, FreeResponseRecord};

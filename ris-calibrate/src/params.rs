@@ -3,6 +3,7 @@
 
 use crate::error::{Error, Result};
 use ris_core::damping::DampingModel;
+use ris_core::system::LipKind;
 use ris_core::{Geometry, System};
 use serde::Serialize;
 
@@ -15,6 +16,10 @@ pub enum Kind {
     Radius,
     /// The lip radius r_o (m).
     LipRadius,
+    /// The linear lip's slope s_o (η'' beyond r_o).
+    LipSlope,
+    /// The Hertz lip's stiffness k_h (m^-1.5).
+    HertzStiffness,
     /// One factor on every damping coefficient.
     DampingScale,
     /// A coefficient of Eq. (14): 0 = quadratic, 1 = linear, 2 = slope, 3 = intercept.
@@ -53,6 +58,8 @@ pub fn parse_fit(list: &str, planks: usize) -> Result<Vec<Param>> {
             "slope" => out.push(p(Kind::Slope, 0.02, 0.3)),
             "radius" => out.push(p(Kind::Radius, 0.03, 0.6)),
             "lip_radius" => out.push(p(Kind::LipRadius, 0.02, 0.3)),
+            "lip_slope" => out.push(p(Kind::LipSlope, 1.0, 1e4)),
+            "hertz_k" => out.push(p(Kind::HertzStiffness, 1.0, 1e7)),
             "damping_scale" => out.push(p(Kind::DampingScale, 0.0, 20.0)),
             "damping_law" => {
                 let b = [(-1e-2, 1e-2), (-1.0, 1.0), (0.0, 10.0), (-1000.0, 1000.0)];
@@ -77,24 +84,21 @@ pub fn parse_fit(list: &str, planks: usize) -> Result<Vec<Param>> {
             }
             other => {
                 return Err(Error::invalid(
-                    "--fit",
+                    "fit",
                     format!(
-                        "unknown parameter '{other}': expected slope, radius, lip_radius, damping_scale, damping_law or damping_plank"
+                        "unknown parameter '{other}': expected slope, radius, lip_radius, lip_slope, hertz_k, damping_scale, damping_law or damping_plank"
                     ),
                 ));
             }
         }
     }
     if out.is_empty() {
-        return Err(Error::invalid(
-            "--fit",
-            "name at least one parameter to fit",
-        ));
+        return Err(Error::invalid("fit", "name at least one parameter to fit"));
     }
     for (k, p) in out.iter().enumerate() {
         if out[..k].iter().any(|q| q.name == p.name) {
             return Err(Error::invalid(
-                "--fit",
+                "fit",
                 format!("'{}' is named twice", p.name),
             ));
         }
@@ -106,7 +110,7 @@ pub fn parse_fit(list: &str, planks: usize) -> Result<Vec<Param>> {
             && has(&|k| matches!(k, Kind::DampingPlank(_))) > 0
     {
         return Err(Error::invalid(
-            "--fit",
+            "fit",
             "choose one damping description: damping_scale, damping_law or damping_plank",
         ));
     }
@@ -116,7 +120,7 @@ pub fn parse_fit(list: &str, planks: usize) -> Result<Vec<Param>> {
 /// Applies "name=lo:hi,..." bounds (either side may be empty for unbounded).
 pub fn apply_bounds(params: &mut [Param], spec: &str) -> Result<()> {
     for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let bad = || Error::invalid("--bounds", format!("expected name=lo:hi, got '{item}'"));
+        let bad = || Error::invalid("bounds", format!("expected name=lo:hi, got '{item}'"));
         let (name, range) = item.split_once('=').ok_or_else(bad)?;
         let (lo, hi) = range.split_once(':').ok_or_else(bad)?;
         let parse = |s: &str, inf: f64| {
@@ -129,7 +133,7 @@ pub fn apply_bounds(params: &mut [Param], spec: &str) -> Result<()> {
         let (lo, hi) = (parse(lo, f64::NEG_INFINITY)?, parse(hi, f64::INFINITY)?);
         if !(lo < hi) {
             return Err(Error::invalid(
-                "--bounds",
+                "bounds",
                 format!("{name}: lower bound {lo} must be below the upper bound {hi}"),
             ));
         }
@@ -139,7 +143,7 @@ pub fn apply_bounds(params: &mut [Param], spec: &str) -> Result<()> {
             .collect();
         if matched.is_empty() {
             return Err(Error::invalid(
-                "--bounds",
+                "bounds",
                 format!("'{name}' is not a fitted parameter"),
             ));
         }
@@ -157,6 +161,14 @@ pub fn value(sys: &System, p: &Param) -> Result<f64> {
         Kind::Slope => sys.bowl.slope,
         Kind::Radius => sys.bowl.radius_m,
         Kind::LipRadius => sys.bowl.lip_radius_m,
+        Kind::LipSlope => {
+            lip_is(sys, LipKind::Linear, p)?;
+            sys.bowl.lip_slope
+        }
+        Kind::HertzStiffness => {
+            lip_is(sys, LipKind::Hertz, p)?;
+            sys.bowl.hertz_k
+        }
         Kind::DampingScale => sys.damping.scale,
         Kind::DampingLaw(k) => [
             sys.damping.law.quadratic,
@@ -175,6 +187,24 @@ pub fn value(sys: &System, p: &Param) -> Result<f64> {
             0.5 * (g.damping[2 * j] + g.damping[2 * j + 1])
         }
     })
+}
+
+/// An error unless `sys` has the lip that `p` describes.
+fn lip_is(sys: &System, kind: LipKind, p: &Param) -> Result<()> {
+    if sys.bowl.lip == kind {
+        return Ok(());
+    }
+    let (want, other) = match kind {
+        LipKind::Linear => ("linear", "hertz_k"),
+        _ => ("hertz", "lip_slope"),
+    };
+    Err(Error::invalid(
+        &p.name,
+        format!(
+            "the system's lip must be {want} to fit {} (fit {other} for the other lip)",
+            p.name
+        ),
+    ))
 }
 
 /// `sys` with the parameters set to `values`.
@@ -196,6 +226,8 @@ pub fn apply(sys: &System, params: &[Param], values: &[f64]) -> Result<System> {
             Kind::Slope => s.bowl.slope = *v,
             Kind::Radius => s.bowl.radius_m = *v,
             Kind::LipRadius => s.bowl.lip_radius_m = *v,
+            Kind::LipSlope => s.bowl.lip_slope = *v,
+            Kind::HertzStiffness => s.bowl.hertz_k = *v,
             Kind::DampingScale => s.damping.scale = *v,
             Kind::DampingLaw(0) => s.damping.law.quadratic = *v,
             Kind::DampingLaw(1) => s.damping.law.linear = *v,
@@ -230,6 +262,15 @@ pub fn chain(sys: &System, params: &[Param]) -> Result<nalgebra::DMatrix<f64>> {
             Kind::Radius => m[(0, k)] = 1.0,
             Kind::Slope => m[(1, k)] = 1.0,
             Kind::LipRadius => m[(2, k)] = 1.0,
+            // the model's fourth parameter is the stiffness of whichever lip it has
+            Kind::LipSlope => {
+                lip_is(sys, LipKind::Linear, p)?;
+                m[(3, k)] = 1.0
+            }
+            Kind::HertzStiffness => {
+                lip_is(sys, LipKind::Hertz, p)?;
+                m[(3, k)] = 1.0
+            }
             Kind::DampingScale => {
                 for i in 0..n {
                     // c_i = scale × base_i

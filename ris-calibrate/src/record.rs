@@ -11,7 +11,7 @@
 //! gain of ½ at the cutoff, 20 Hz by default), then by central second differences.
 
 use crate::error::{Error, Result};
-use ris_core::record::{Record, table};
+use ris_core::record::{Interpolation, Record, table};
 use ris_core::system::G;
 
 /// A measured channel.
@@ -86,6 +86,9 @@ pub struct FreeResponseRecord {
     pub ex_m: Option<f64>,
     /// e_y (m), if the file says.
     pub ey_m: Option<f64>,
+    /// How the input samples are to be joined, if the file says
+    /// (`# input_interpolation = linear`).
+    pub input_interpolation: Option<Interpolation>,
 }
 
 impl FreeResponseRecord {
@@ -192,6 +195,7 @@ impl FreeResponseRecord {
             .map(|(k, c)| (*c, col(5 + k)))
             .collect();
         let mut meta = (None, None, None);
+        let mut interpolation = None;
         for (i, line) in text
             .lines()
             .enumerate()
@@ -227,6 +231,16 @@ impl FreeResponseRecord {
                 }
                 "ex_m" => meta.1 = Some(num()?),
                 "ey_m" => meta.2 = Some(num()?),
+                "input_interpolation" => {
+                    interpolation = Some(Interpolation::from_name(v).ok_or_else(|| {
+                        Error::from(ris_core::Error::parse(
+                            path,
+                            i + 1,
+                            k,
+                            format!("expected linear or cubic, found '{v}'"),
+                        ))
+                    })?)
+                }
                 _ => {}
             }
         }
@@ -241,6 +255,7 @@ impl FreeResponseRecord {
             cabinets: meta.0,
             ex_m: meta.1,
             ey_m: meta.2,
+            input_interpolation: interpolation,
         })
     }
 
@@ -366,6 +381,9 @@ pub fn to_csv(rec: &FreeResponseRecord, comments: &[String]) -> String {
     }
     if let Some(v) = rec.ey_m {
         s += &format!("# ey_m = {v}\n");
+    }
+    if let Some(i) = rec.input_interpolation {
+        s += &format!("# input_interpolation = {}\n", i.name());
     }
     s += "t,agx,agy";
     for (c, _) in &rec.channels {

@@ -15,7 +15,7 @@ use ris_core::integrate::{
     DenseOutput, Dopri5, Dopri5Settings, Integrator, Observer, OdeProblem, Tolerances,
 };
 use ris_core::model::{ModelChoice, ModelVisitor, kink_functions, with_model};
-use ris_core::record::{Excitation, GroundMotion, Record};
+use ris_core::record::{Excitation, GroundMotion, Interpolated, Interpolation, Record};
 use ris_core::{Model, System};
 use std::cell::RefCell;
 use std::ops::ControlFlow;
@@ -149,6 +149,7 @@ impl Observer for Sampler<'_> {
 
 struct Simulate<'a> {
     rec: &'a FreeResponseRecord,
+    interpolation: Interpolation,
     window: (usize, usize),
     chain: Option<&'a DMatrix<f64>>,
     p: usize,
@@ -159,10 +160,11 @@ impl ModelVisitor for Simulate<'_> {
     type Output = Result<Response>;
     fn visit<M: Model>(self, model: &M) -> Result<Response> {
         let n = model.n_states();
-        let ground = Excitation::new(&self.rec.input, 1.0, 0.0);
+        let input = Interpolated::new(self.rec.input.clone(), self.interpolation);
+        let ground = Excitation::new(input, 1.0, 0.0);
         let times = &self.rec.time[self.window.0..self.window.1];
         let Some(&t_end) = times.last() else {
-            return Err(Error::invalid("--window", "the window holds no samples"));
+            return Err(Error::invalid("window", "the window holds no samples"));
         };
         // the array is at rest on the bowls' centres at the record's first sample
         let t0 = self.rec.time[0];
@@ -178,7 +180,7 @@ impl ModelVisitor for Simulate<'_> {
                     return Err(Error::invalid(
                         "sensitivities",
                         format!(
-                            "the {} model has no parameter Jacobian; use --jacobian fd",
+                            "the {} model has no parameter Jacobian; use finite differences",
                             model.name()
                         ),
                     ));
@@ -247,10 +249,37 @@ impl ModelVisitor for Simulate<'_> {
 }
 
 /// The model's channels for `rec` with the parameters at `values` over the sample window,
-/// with sensitivities if `with_sens`.
+/// with sensitivities if `with_sens`; the input interpolated as the record declares (else
+/// [`crate::fit::DEFAULT_INTERPOLATION`]).
 pub fn respond(
     base: &System,
     rec: &FreeResponseRecord,
+    params: &[Param],
+    values: &[f64],
+    window: (usize, usize),
+    with_sens: bool,
+    tol: &Tolerances,
+) -> Result<Response> {
+    let interpolation = rec
+        .input_interpolation
+        .unwrap_or(crate::fit::DEFAULT_INTERPOLATION);
+    respond_through(
+        base,
+        rec,
+        interpolation,
+        params,
+        values,
+        window,
+        with_sens,
+        tol,
+    )
+}
+
+/// [`respond`] with the input interpolated by `interpolation`.
+pub fn respond_through(
+    base: &System,
+    rec: &FreeResponseRecord,
+    interpolation: Interpolation,
     params: &[Param],
     values: &[f64],
     window: (usize, usize),
@@ -266,9 +295,9 @@ pub fn respond(
     let choice = if with_sens {
         if !ris_core::model::COMPILED_CABINETS.contains(&sys.cabinets) {
             return Err(Error::invalid(
-                "--jacobian",
+                "jacobian",
                 format!(
-                    "sensitivities need a compiled model's parameter Jacobian, and ris ships compiled models for N = 1, 2, 4, 8 only (this record has N = {}); use --jacobian fd",
+                    "sensitivities need a compiled model's parameter Jacobian, and ris ships compiled models for N = 1, 2, 4, 8 only (this record has N = {}); use finite differences",
                     sys.cabinets
                 ),
             ));
@@ -282,6 +311,7 @@ pub fn respond(
         choice,
         Simulate {
             rec,
+            interpolation,
             window,
             chain: c.as_ref(),
             p: params.len(),

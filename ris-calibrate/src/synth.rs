@@ -6,7 +6,7 @@ use crate::record::{Channel, FreeResponseRecord, GRAVITY};
 use crate::residuals::Sampler;
 use ris_core::integrate::{Dopri5, Dopri5Settings, Integrator, Tolerances};
 use ris_core::model::{Forced, ModelChoice, ModelVisitor, with_model};
-use ris_core::record::{Excitation, GroundMotion, Record, TablePulse};
+use ris_core::record::{Excitation, GroundMotion, Interpolation, Record, TablePulse};
 use ris_core::{Model, System};
 use serde::Serialize;
 
@@ -34,6 +34,9 @@ pub struct SynthSpec {
     /// 20 ms half-sine spans five samples, so the two inputs differ and the fit is biased.
     /// `false` makes the logged input the truth, as a test rig's controller log is.
     pub analytic_input: bool,
+    /// The table's coasting velocity V (m/s) (default 0.75, the MODEL-NOTES pulse; a
+    /// larger pulse drives the balls onto the lip).
+    pub pulse_velocity_m_s: f64,
     /// Seed of the noise.
     pub seed: u64,
 }
@@ -49,6 +52,7 @@ impl Default for SynthSpec {
             noise_acc_g: 5e-3,
             noise_input_g: 0.0,
             analytic_input: false,
+            pulse_velocity_m_s: 0.75,
             seed: 1,
         }
     }
@@ -128,7 +132,7 @@ pub fn free_response(sys: &System, spec: &SynthSpec) -> Result<FreeResponseRecor
     // at least two samples inside each 20 ms half-sine, at most ~10⁸ samples
     if !(spec.fs_hz.is_finite() && spec.fs_hz >= 100.0) {
         return Err(Error::invalid(
-            "--fs",
+            "fs_hz",
             format!(
                 "sampling rate {} Hz: expected at least 100 Hz (the pulse's half-sines last 20 ms)",
                 spec.fs_hz
@@ -137,7 +141,7 @@ pub fn free_response(sys: &System, spec: &SynthSpec) -> Result<FreeResponseRecor
     }
     if !(spec.duration_s > 0.0 && spec.duration_s * spec.fs_hz <= 1e8) {
         return Err(Error::invalid(
-            "--duration",
+            "duration_s",
             format!(
                 "{} s at {} Hz: expected a positive length of at most 1e8 samples",
                 spec.duration_s, spec.fs_hz
@@ -145,10 +149,10 @@ pub fn free_response(sys: &System, spec: &SynthSpec) -> Result<FreeResponseRecor
         ));
     }
     let noises = [
-        ("--noise-disp", spec.noise_disp_m),
-        ("--noise-rot", spec.noise_rot_rad),
-        ("--noise-acc", spec.noise_acc_g),
-        ("--noise-input", spec.noise_input_g),
+        ("noise_disp_m", spec.noise_disp_m),
+        ("noise_rot_rad", spec.noise_rot_rad),
+        ("noise_acc_g", spec.noise_acc_g),
+        ("noise_input_g", spec.noise_input_g),
     ];
     if let Some((flag, v)) = noises.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
         return Err(Error::invalid(
@@ -158,7 +162,14 @@ pub fn free_response(sys: &System, spec: &SynthSpec) -> Result<FreeResponseRecor
     }
     let n = (spec.duration_s * spec.fs_hz).round() as usize + 1;
     let times: Vec<f64> = (0..n).map(|k| k as f64 / spec.fs_hz).collect();
-    let shape = TablePulse::default();
+    if !(spec.pulse_velocity_m_s.is_finite() && spec.pulse_velocity_m_s > 0.0) {
+        return Err(Error::invalid(
+            "pulse_velocity_m_s",
+            format!("{}: expected a positive velocity", spec.pulse_velocity_m_s),
+        ));
+    }
+    let d = TablePulse::default();
+    let shape = TablePulse::new(d.start, spec.pulse_velocity_m_s, d.pulse, d.coast);
     let pulse = Excitation::new(shape.clone(), 1.0, spec.angle_deg);
     let raw: Vec<[f64; 2]> = times.iter().map(|t| pulse.accel(*t)).collect();
     let samples = if spec.analytic_input {
@@ -220,5 +231,7 @@ pub fn free_response(sys: &System, spec: &SynthSpec) -> Result<FreeResponseRecor
         cabinets: Some(sys.cabinets),
         ex_m: Some(sys.ex_m),
         ey_m: Some(sys.ey_m),
+        // a logged input is the truth between its samples only as straight lines
+        input_interpolation: (!spec.analytic_input).then_some(Interpolation::Linear),
     })
 }

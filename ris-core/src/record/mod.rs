@@ -9,9 +9,11 @@
 pub mod at2;
 pub mod builtin;
 pub mod csv;
+pub mod interpolant;
 pub mod pulse;
 pub mod table;
 
+pub use interpolant::{Interpolated, Interpolation};
 pub use pulse::TablePulse;
 
 use crate::error::{Error, Result};

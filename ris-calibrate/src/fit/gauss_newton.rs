@@ -1,0 +1,196 @@
+//! One trust-region Gauss–Newton (Levenberg–Marquardt) solve over a fixed set of samples,
+//! stopped by the relative offset of the residual (Bates and Watts).
+//!
+//! With J = QR over the free parameters (those not held at a bound by the gradient), the
+//! test compares the residual's part in the tangent plane with its part orthogonal to it:
+//! $$\mathrm{offset} = \sqrt{\frac{\|Q_1^\top r\|^2 / p}{\max\left(1,\ \|Q_2^\top r\|^2/(m-p)\right)}}.$$
+//! ‖Q₁ᵀr‖ is the length of the full Gauss–Newton step measured in the metric of the
+//! estimates' covariance, so the offset is that step in standard errors (per √p); the
+//! floor at 1 compares it with the stated noise when the model fits better than the noise
+//! levels say (noise-free records). The test does not depend on the number of samples.
+
+use super::evaluate::Target;
+use super::step::{scaled_norm, step};
+use super::{JacobianSource, Status};
+use crate::error::Result;
+use nalgebra::{DMatrix, DVector};
+
+/// What one solve may do.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Controls {
+    /// Iteration limit.
+    pub max_iterations: usize,
+    /// Converged when the relative offset is at or below this.
+    pub offset_tol: f64,
+    /// Stalled when the trust radius shrinks below this (scaled).
+    pub xtol: f64,
+    /// Initial trust radius (scaled units).
+    pub initial_radius: f64,
+    /// Where J comes from.
+    pub jacobian: JacobianSource,
+}
+
+/// Where a solve ended.
+#[derive(Clone, Debug)]
+pub(crate) struct Outcome {
+    /// The parameters.
+    pub p: Vec<f64>,
+    /// Weighted residuals there.
+    pub r: DVector<f64>,
+    /// Their Jacobian there.
+    pub j: DMatrix<f64>,
+    /// ½‖r‖².
+    pub cost: f64,
+    /// Iterations taken.
+    pub iterations: usize,
+    /// How it ended.
+    pub status: Status,
+    /// Why.
+    pub reason: String,
+    /// The relative offset at the end.
+    pub offset: f64,
+}
+
+/// The relative offset of `r` from the tangent plane of J over the free parameters.
+pub(crate) fn relative_offset(j: &DMatrix<f64>, r: &DVector<f64>, p: &[f64], t: &Target) -> f64 {
+    let g = j.transpose() * r;
+    let free: Vec<usize> = (0..p.len())
+        .filter(|&k| {
+            let q = &t.params[k];
+            let tight = |b: f64| (p[k] - b).abs() <= 1e-12 * (1.0 + b.abs());
+            // held at a bound when the descent direction −g points outside it
+            !(tight(q.lower) && g[k] > 0.0 || tight(q.upper) && g[k] < 0.0)
+        })
+        .collect();
+    let (m, nf) = (r.len(), free.len());
+    if nf == 0 || m <= nf {
+        return 0.0;
+    }
+    let jf = DMatrix::from_fn(m, nf, |i, c| j[(i, free[c])]);
+    let mut qtr = r.clone();
+    jf.qr().q_tr_mul(&mut qtr);
+    let tangent = qtr.rows(0, nf).norm_squared();
+    let normal = qtr.rows(nf, m - nf).norm_squared();
+    ((tangent / nf as f64) / (normal / (m - nf) as f64).max(1.0)).sqrt()
+}
+
+/// Minimises ½‖r‖² over `t` from `p0` (scales `d`), within the parameters' bounds.
+pub(crate) fn solve(
+    t: &Target,
+    p0: Vec<f64>,
+    d: &[f64],
+    c: &Controls,
+    evals: &mut usize,
+) -> Result<Outcome> {
+    let mut p = p0;
+    let (mut r, j) = t.evaluate(&p, Some(c.jacobian), evals)?;
+    let mut j = j.expect("a Jacobian was asked for");
+    let mut cost = 0.5 * r.norm_squared();
+    let mut radius = c.initial_radius;
+    let (mut iterations, mut rejects) = (0, 0);
+    let mut last_failure: Option<String> = None;
+    let end = |status, reason, p, r, j, cost, iterations, offset| Outcome {
+        p,
+        r,
+        j,
+        cost,
+        iterations,
+        status,
+        reason,
+        offset,
+    };
+    loop {
+        let offset = relative_offset(&j, &r, &p, t);
+        if offset <= c.offset_tol {
+            let reason = format!(
+                "relative offset {offset:.2e} at or below {:.0e}",
+                c.offset_tol
+            );
+            return Ok(end(
+                Status::Converged,
+                reason,
+                p,
+                r,
+                j,
+                cost,
+                iterations,
+                offset,
+            ));
+        }
+        if iterations >= c.max_iterations {
+            let reason = format!(
+                "{iterations} iterations without meeting the convergence test (relative offset {offset:.2e})"
+            );
+            return Ok(end(
+                Status::MaxIterations,
+                reason,
+                p,
+                r,
+                j,
+                cost,
+                iterations,
+                offset,
+            ));
+        }
+        iterations += 1;
+        let s = match step(&j, &r, &p, t.params, d, radius) {
+            Ok(s) => s,
+            Err(e) => {
+                return Ok(end(
+                    Status::Stalled,
+                    e.to_string(),
+                    p,
+                    r,
+                    j,
+                    cost,
+                    iterations,
+                    offset,
+                ));
+            }
+        };
+        let dnorm = scaled_norm(&s.delta, d);
+        let trial: Vec<f64> = p.iter().zip(&s.delta).map(|(a, b)| a + b).collect();
+        // a trial where the model is invalid or the run fails is a rejected step
+        let cost_t = t.cost(&trial, evals).unwrap_or_else(|e| {
+            last_failure = Some(e);
+            f64::INFINITY
+        });
+        let (actual, pred) = (cost - cost_t, cost - s.predicted);
+        let rho = if pred > 0.0 { actual / pred } else { -1.0 };
+        if rho < 0.25 {
+            radius = 0.25 * dnorm.min(radius);
+        } else if rho > 0.75 && dnorm > 0.99 * radius {
+            radius *= 2.0;
+        }
+        if rho > 1e-4 && actual > 0.0 {
+            p = trial;
+            let (rn, jn) = t.evaluate(&p, Some(c.jacobian), evals)?;
+            r = rn;
+            j = jn.expect("a Jacobian was asked for");
+            cost = 0.5 * r.norm_squared();
+            rejects = 0;
+            continue;
+        }
+        rejects += 1;
+        let pnorm = scaled_norm(&p, d);
+        if radius <= c.xtol * (pnorm + c.xtol) || rejects >= 12 {
+            let reason = format!(
+                "no decrease after {rejects} trial steps (trust radius {radius:.2e}, relative offset {offset:.2e}: the cost is no more precise than the simulations){}",
+                last_failure
+                    .as_ref()
+                    .map(|e| format!("; last failed trial: {e}"))
+                    .unwrap_or_default()
+            );
+            return Ok(end(
+                Status::Stalled,
+                reason,
+                p,
+                r,
+                j,
+                cost,
+                iterations,
+                offset,
+            ));
+        }
+    }
+}
