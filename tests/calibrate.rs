@@ -8,10 +8,12 @@ use ris_calibrate::params::{apply_bounds, parse_fit};
 use ris_calibrate::residuals::respond;
 use ris_calibrate::synth::{SynthSpec, free_response};
 use ris_calibrate::{
-    Channel, FitSettings, FreeResponseRecord, JacobianSource, Problem, Report, Status, fit,
+    Channel, FitSettings, FreeResponseRecord, JacobianSource, Problem, Report, StartFrom, Status,
+    fit,
 };
 use ris_core::System;
 use ris_core::integrate::Tolerances;
+use ris_core::record::Interpolation;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::Command;
@@ -422,4 +424,220 @@ fn too_few_residuals_and_repeated_names_are_clear_errors() {
     assert!(err.to_string().contains("5 residuals"), "{err}");
     let err = parse_fit("slope,damping_scale,slope", 2).unwrap_err();
     assert!(err.to_string().contains("twice"), "{err}");
+}
+
+/// A synthetic record of `sys` (truth slope 0.106, damping scale 1.2) for the basin test.
+fn basin_record(n: usize, angle: f64, ey: f64, duration_s: f64, fs_hz: f64) -> (System, Problem) {
+    let mut sys = System::with_cabinets(n);
+    sys.ey_m = ey;
+    let mut truth = sys.clone();
+    truth.bowl.slope = 0.106;
+    truth.damping.scale = 1.2;
+    let spec = SynthSpec {
+        fs_hz,
+        duration_s,
+        angle_deg: angle,
+        seed: 7,
+        ..SynthSpec::default()
+    };
+    let rec = free_response(&truth, &spec).unwrap();
+    (
+        truth,
+        Problem::new(rec, sys, None, &BTreeMap::new()).unwrap(),
+    )
+}
+
+#[test]
+fn fits_from_far_starts_reach_one_minimum() {
+    // slope within a factor 1.5 of the truth, damping scale within a factor 3, from the
+    // record (the default) and from the given values alone (continuation only)
+    let records = [
+        (1, 90.0, 0.122, 20.0, 256.0),
+        (2, 90.0, 0.122, 20.0, 1000.0),
+        (4, 45.0, 0.2, 20.0, 256.0),
+        (2, 60.0, 0.122, 60.0, 256.0),
+    ];
+    // one thread per record: the fits are independent
+    std::thread::scope(|scope| {
+        for &(n, angle, ey, duration, fs) in &records {
+            scope.spawn(move || basin(n, angle, ey, duration, fs));
+        }
+    });
+}
+
+/// Fits one basin record from the corners of the start grid.
+fn basin(n: usize, angle: f64, ey: f64, duration: f64, fs: f64) {
+    let (truth, problem) = basin_record(n, angle, ey, duration, fs);
+    let params = parse_fit("slope,damping_scale", n + 1).unwrap();
+    let at_truth = FitSettings {
+        start: StartFrom::System,
+        ..FitSettings::default()
+    };
+    let mut reference = problem.clone();
+    reference.system = truth.clone();
+    let best = fit(&[reference], &params, &at_truth).unwrap();
+    assert_eq!(
+        best.status,
+        Status::Converged,
+        "{n} {angle}: {}",
+        best.reason
+    );
+    for start in [StartFrom::Record, StartFrom::System] {
+        for (s0, d0) in [
+            (0.106 / 1.5, 0.4),
+            (0.106 / 1.5, 3.6),
+            (0.159, 0.4),
+            (0.159, 3.6),
+        ] {
+            let mut pr = problem.clone();
+            pr.system.bowl.slope = s0;
+            pr.system.damping.scale = d0;
+            let settings = FitSettings {
+                start,
+                ..FitSettings::default()
+            };
+            let r = fit(&[pr], &params, &settings).unwrap();
+            let case = format!(
+                "N = {n}, {angle}°, {duration} s at {fs} Hz from ({s0:.4}, {d0}) by {start:?}"
+            );
+            assert_eq!(r.status, Status::Converged, "{case}: {}", r.reason);
+            for name in ["slope", "damping_scale"] {
+                let z = (r.fitted[name] - best.fitted[name]) / best.stderr[name];
+                assert!(
+                    z.abs() < 0.1,
+                    "{case}: {name} {} is {z:.3} σ from {}",
+                    r.fitted[name],
+                    best.fitted[name]
+                );
+            }
+            assert!(r.warnings.is_empty(), "{case}: {:?}", r.warnings);
+        }
+    }
+}
+
+#[test]
+fn the_intervals_cover_the_truth_of_a_smooth_pulse_through_the_cubic_input() {
+    // the model driven by the closed-form half-sines, the fit by the cubic ENO interpolant
+    // of their 1 kHz samples (the records declare no interpolation: the default)
+    let seeds = 24;
+    let mut hits = [0usize; 2];
+    for seed in 0..seeds {
+        let spec = SynthSpec {
+            fs_hz: 1000.0,
+            analytic_input: true,
+            ..spec(2000 + seed, 6.0)
+        };
+        let rec = free_response(&truth(1), &spec).unwrap();
+        assert_eq!(rec.input_interpolation, None);
+        let r = fit_one(rec, 1, "slope,damping_scale", "");
+        assert_eq!(r.status, Status::Converged, "seed {seed}: {}", r.reason);
+        assert_eq!(
+            r.input_interpolation.values().next(),
+            Some(&Interpolation::Cubic)
+        );
+        for (k, (name, v)) in [("slope", SLOPE), ("damping_scale", DAMPING)]
+            .iter()
+            .enumerate()
+        {
+            hits[k] += inside(&r, name, *v) as usize;
+        }
+    }
+    for (k, h) in hits.iter().enumerate() {
+        let coverage = *h as f64 / seeds as f64;
+        assert!(coverage >= 0.83, "parameter {k}: coverage {coverage:.2}");
+    }
+    // the linear interpolant of the same samples loses 0.2% of the pulse's velocity: its
+    // intervals miss (this is what input_sensitivity measures)
+    let spec = SynthSpec {
+        fs_hz: 1000.0,
+        analytic_input: true,
+        ..spec(2000, 6.0)
+    };
+    let rec = free_response(&truth(1), &spec).unwrap();
+    let problem = Problem::new(rec, start(1), None, &BTreeMap::new())
+        .unwrap()
+        .with_interpolation(Interpolation::Linear);
+    let params = parse_fit("slope,damping_scale", 2).unwrap();
+    let r = fit(&[problem], &params, &FitSettings::default()).unwrap();
+    assert!(!inside(&r, "slope", SLOPE), "{:?}", r.ci95);
+    assert!(
+        r.input_sensitivity["slope"].abs() > 3.0,
+        "{:?}",
+        r.input_sensitivity
+    );
+    assert!(
+        r.warnings.iter().any(|w| w.starts_with("input: slope")),
+        "{:?}",
+        r.warnings
+    );
+}
+
+#[test]
+fn the_lip_slope_is_recovered_from_a_record_that_reaches_the_lip() {
+    let mut truth = truth(2);
+    truth.bowl.lip_slope = 60.0;
+    let spec = SynthSpec {
+        fs_hz: 2000.0,
+        pulse_velocity_m_s: 1.3,
+        analytic_input: true,
+        ..spec(3, 10.0)
+    };
+    let rec = free_response(&truth, &spec).unwrap();
+    let peak = rec
+        .channel(Channel::Uy)
+        .unwrap()
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(
+        peak > 2.0 * truth.bowl.lip_radius_m + 0.02,
+        "the balls reach the lip: {peak}"
+    );
+    // started at the paper's s_o = 100
+    let r = fit_one(rec.clone(), 2, "slope,damping_scale,lip_slope", "");
+    assert_eq!(r.status, Status::Converged, "{}", r.reason);
+    assert!(
+        (r.fitted["lip_slope"] / 60.0 - 1.0).abs() < 0.1,
+        "{:?}",
+        r.fitted
+    );
+    assert!(inside(&r, "lip_slope", 60.0), "{:?} {:?}", r.fitted, r.ci95);
+    assert!(inside(&r, "slope", SLOPE), "{:?}", r.ci95);
+    // without s_o among the parameters the fit cannot explain the impacts, and says so
+    let mut params = parse_fit("slope,damping_scale", 3).unwrap();
+    apply_bounds(&mut params, "slope=0.08:0.12").unwrap();
+    let problem = Problem::new(rec, start(2), Some((0.0, 4.0)), &BTreeMap::new()).unwrap();
+    let r = fit(&[problem], &params, &FitSettings::default()).unwrap();
+    let misfit = r
+        .warnings
+        .iter()
+        .find(|w| w.starts_with("misfit"))
+        .expect("a misfit warning");
+    assert!(
+        misfit.contains("χ²/(m − p)") && misfit.contains("uy_m"),
+        "{misfit}"
+    );
+}
+
+#[test]
+fn understated_noise_is_reported_as_a_misfit_and_declared_inputs_are_not_warned_about() {
+    let rec = FreeResponseRecord::from_file(&data("free_response_N1.csv")).unwrap();
+    assert_eq!(rec.input_interpolation, Some(Interpolation::Linear));
+    let tenth: BTreeMap<Channel, f64> = nominal_noise()
+        .into_iter()
+        .map(|(c, s)| (c, 0.1 * s))
+        .collect();
+    let problem = Problem::new(rec.clone(), start(1), None, &tenth).unwrap();
+    let params = parse_fit("slope,damping_scale", 2).unwrap();
+    let r = fit(&[problem], &params, &FitSettings::default()).unwrap();
+    assert_eq!(r.status, Status::Converged, "{}", r.reason);
+    assert!(r.chi2_reduced > 50.0, "{}", r.chi2_reduced);
+    assert!(
+        r.warnings.iter().any(|w| w.starts_with("misfit")),
+        "{:?}",
+        r.warnings
+    );
+    // with the right noise: no warning, though input_sensitivity is still measured
+    let r = fit_one(rec, 1, "slope,damping_scale", "");
+    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+    assert_eq!(r.input_sensitivity.len(), 2);
 }

@@ -8,6 +8,12 @@
 //! estimates' covariance, so the offset is that step in standard errors (per √p); the
 //! floor at 1 compares it with the stated noise when the model fits better than the noise
 //! levels say (noise-free records). The test does not depend on the number of samples.
+//!
+//! The sensitivities are exact only to the simulations' tolerance, and with hundreds of
+//! thousands of residuals a Jacobian error ε puts a floor of about ε√(m/p) under the
+//! offset. A solve whose steps no longer lower the cost while the offset is below a
+//! looser floor (a few hundredths of a standard error) has found the minimum as well as
+//! the simulations can tell, and says so.
 
 use super::evaluate::Target;
 use super::step::{scaled_norm, step};
@@ -22,6 +28,10 @@ pub(crate) struct Controls {
     pub max_iterations: usize,
     /// Converged when the relative offset is at or below this.
     pub offset_tol: f64,
+    /// Converged too when no step lowers the cost and the relative offset is at or below
+    /// this: the minimum is found to the precision of the simulations and their
+    /// sensitivities.
+    pub offset_floor: f64,
     /// Stalled when the trust radius shrinks below this (scaled).
     pub xtol: f64,
     /// Initial trust radius (scaled units).
@@ -172,6 +182,22 @@ pub(crate) fn solve(
             continue;
         }
         rejects += 1;
+        if offset <= c.offset_floor {
+            let reason = format!(
+                "relative offset {offset:.2e}, at or below {:.0e}, and no step lowers the cost: the minimum to the precision of the simulations",
+                c.offset_floor
+            );
+            return Ok(end(
+                Status::Converged,
+                reason,
+                p,
+                r,
+                j,
+                cost,
+                iterations,
+                offset,
+            ));
+        }
         let pnorm = scaled_norm(&p, d);
         if radius <= c.xtol * (pnorm + c.xtol) || rejects >= 12 {
             let reason = format!(

@@ -82,6 +82,9 @@ pub struct FitSettings {
     pub max_iterations: usize,
     /// Converged when the relative offset is at or below this (default 1e-3).
     pub offset_tol: f64,
+    /// Converged also when no step lowers the cost and the relative offset is at or below
+    /// this (default 0.05): the simulations cannot resolve a better minimum.
+    pub offset_floor: f64,
     /// Stalled when the trust radius shrinks below this (scaled; default 1e-9).
     pub xtol: f64,
     /// Initial trust radius in scaled units (default 0.5).
@@ -104,6 +107,7 @@ impl Default for FitSettings {
         Self {
             max_iterations: 40,
             offset_tol: 1e-3,
+            offset_floor: 0.05,
             xtol: 1e-9,
             initial_radius: 0.5,
             tol: Tolerances::new(1e-9, 1e-12),

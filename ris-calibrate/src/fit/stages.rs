@@ -72,6 +72,7 @@ pub(crate) fn run(
                 STAGE_MAX_ITERATIONS
             },
             offset_tol: if last { s.offset_tol } else { STAGE_OFFSET_TOL },
+            offset_floor: s.offset_floor.max(s.offset_tol),
             xtol: s.xtol,
             initial_radius: s.initial_radius,
             jacobian: s.jacobian,
