@@ -1,5 +1,8 @@
 //! `ris bench calibrate`: fit time, iterations and evaluations with sensitivity Jacobians
-//! against finite differences, on the data/ free-response records, in one run.
+//! against finite differences, on the data/ free-response records; a long record fitted
+//! from the paper's values by the default method (start from the record, continuation)
+//! beside continuation alone and a single stage; and how well each input interpolation
+//! keeps a sampled pulse's velocity; in one run.
 
 use anyhow::{Context, Result};
 use ris_calibrate::params::parse_fit;
@@ -31,6 +34,10 @@ pub struct Args {
     /// Timed repetitions of each fit (the best is reported).
     #[arg(long, default_value_t = 3)]
     repeats: usize,
+    /// Length (s) of the long synthetic record (N = 2, e_y = 0.122 m, 1 kHz, the
+    /// closed-form pulse; truth slope 0.106, damping scale 1.2); 0 skips it.
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
+    long_duration: f64,
 }
 
 fn problem(rec: FreeResponseRecord) -> Result<Problem> {
@@ -114,9 +121,98 @@ pub fn run(a: Args) -> Result<()> {
         out!("{line}");
         summary.push(json!({"case": name, "fd_over_sensitivity_wall": wf / ws}));
     }
+    if a.long_duration > 0.0 {
+        summary.push(long_record(&a)?);
+    }
+    summary.push(interpolation_table()?);
     out!(
         "{}",
         json!({"summary": summary, "repeats": a.repeats, "rtol": a.rtol, "fit": a.fit})
     );
     Ok(())
+}
+
+/// The long record fitted three ways from slope 0.095, damping scale 1; prints one line
+/// per method and returns the summary entry.
+fn long_record(a: &Args) -> Result<serde_json::Value> {
+    use ris_calibrate::StartFrom;
+    use ris_calibrate::synth::{SynthSpec, free_response};
+    let (slope, damping) = (0.106, 1.2);
+    let mut truth = System::with_cabinets(2);
+    truth.bowl.slope = slope;
+    truth.damping.scale = damping;
+    let spec = SynthSpec {
+        fs_hz: 1000.0,
+        duration_s: a.long_duration,
+        noise_disp_m: 2e-4,
+        analytic_input: true,
+        ..SynthSpec::default()
+    };
+    let rec = free_response(&truth, &spec)?;
+    let problem = Problem::new(rec, System::with_cabinets(2), None, &BTreeMap::new())?;
+    let params = parse_fit("slope,damping_scale", 3)?;
+    let mut rows = Vec::new();
+    for (method, start, continuation) in [
+        ("record start + continuation (default)", StartFrom::Record, true),
+        ("continuation from the given values", StartFrom::System, true),
+        ("one stage from the given values", StartFrom::System, false),
+    ] {
+        let settings = FitSettings {
+            tol: Tolerances::new(a.rtol, a.rtol * 1e-3),
+            start,
+            continuation,
+            ..FitSettings::default()
+        };
+        let mut best: Option<(f64, Report)> = None;
+        for _ in 0..a.repeats.max(1) {
+            let t0 = Instant::now();
+            let r = fit(std::slice::from_ref(&problem), &params, &settings)?;
+            let wall = t0.elapsed().as_secs_f64();
+            if best.as_ref().is_none_or(|(w, _)| wall < *w) {
+                best = Some((wall, r));
+            }
+        }
+        let (wall, r) = best.expect("at least one repetition ran");
+        let z = |name: &str, v: f64| (r.fitted[name] - v) / r.stderr[name];
+        let line = json!({
+            "case": format!("N = 2, {} s at 1 kHz from slope 0.095, damping scale 1", a.long_duration),
+            "method": method, "wall_s": wall, "iterations": r.iterations,
+            "evaluations": r.evaluations, "status": r.status, "fitted": r.fitted,
+            "stderr": r.stderr, "chi2_reduced": r.chi2_reduced,
+            "slope_error_stderr": z("slope", slope), "damping_scale_error_stderr": z("damping_scale", damping),
+        });
+        out!("{line}");
+        rows.push(json!({"method": method, "wall_s": wall, "status": r.status, "chi2_reduced": r.chi2_reduced}));
+    }
+    Ok(json!({"case": "long record", "methods": rows}))
+}
+
+/// The velocity change of the MODEL-NOTES pulse kept by each interpolant of its samples,
+/// relative error at the end of the first pulse (Simpson's rule, 64 panels per sample).
+fn interpolation_table() -> Result<serde_json::Value> {
+    use ris_core::record::{Interpolated, Interpolation, Record, Signal, TablePulse};
+    let pulse = TablePulse::default();
+    let mut rows = Vec::new();
+    for fs in [256.0, 512.0, 1000.0, 2000.0] {
+        let t: Vec<f64> = (0..=(0.2 * fs) as usize).map(|k| k as f64 / fs).collect();
+        let samples = t.iter().map(|x| pulse.sample(*x)).collect();
+        let rec = Record::new("pulse", t, samples, true)?;
+        let mut row = json!({"fs_hz": fs});
+        for kind in [Interpolation::Linear, Interpolation::Cubic] {
+            let s = Interpolated::new(rec.clone(), kind);
+            let n = (0.2 * fs) as usize * 64;
+            let h = 0.2 / n as f64;
+            let f = |x: f64| s.sample(x)[0];
+            let v: f64 = (0..n)
+                .map(|i| {
+                    let (a, b) = (i as f64 * h, (i + 1) as f64 * h);
+                    h / 6.0 * (f(a) + 4.0 * f(0.5 * (a + b)) + f(b))
+                })
+                .sum();
+            row[format!("{}_velocity_error", kind.name())] = json!(v / pulse.velocity - 1.0);
+        }
+        out!("{}", json!({"case": "pulse velocity kept by the input interpolant", "row": row}));
+        rows.push(row);
+    }
+    Ok(json!({"case": "interpolation", "rows": rows}))
 }
