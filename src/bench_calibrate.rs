@@ -38,6 +38,11 @@ pub struct Args {
     /// closed-form pulse; truth slope 0.106, damping scale 1.2); 0 skips it.
     #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
     long_duration: f64,
+    /// Also measure the basin: five synthetic records (N = 1, 2, 4; 20 and 60 s; 256 Hz and
+    /// 1 kHz; 30-90°), each fitted from 15 starts (slope ÷1.5 to ×1.5, damping scale ÷3 to
+    /// ×3) from the record and from the given values, in parallel (a few minutes).
+    #[arg(long)]
+    basin: bool,
 }
 
 fn problem(rec: FreeResponseRecord) -> Result<Problem> {
@@ -125,6 +130,9 @@ pub fn run(a: Args) -> Result<()> {
         summary.push(long_record(&a)?);
     }
     summary.push(interpolation_table()?);
+    if a.basin {
+        summary.push(basin(a.rtol)?);
+    }
     out!(
         "{}",
         json!({"summary": summary, "repeats": a.repeats, "rtol": a.rtol, "fit": a.fit})
@@ -153,8 +161,16 @@ fn long_record(a: &Args) -> Result<serde_json::Value> {
     let params = parse_fit("slope,damping_scale", 3)?;
     let mut rows = Vec::new();
     for (method, start, continuation) in [
-        ("record start + continuation (default)", StartFrom::Record, true),
-        ("continuation from the given values", StartFrom::System, true),
+        (
+            "record start + continuation (default)",
+            StartFrom::Record,
+            true,
+        ),
+        (
+            "continuation from the given values",
+            StartFrom::System,
+            true,
+        ),
         ("one stage from the given values", StartFrom::System, false),
     ] {
         let settings = FitSettings {
@@ -211,8 +227,98 @@ fn interpolation_table() -> Result<serde_json::Value> {
                 .sum();
             row[format!("{}_velocity_error", kind.name())] = json!(v / pulse.velocity - 1.0);
         }
-        out!("{}", json!({"case": "pulse velocity kept by the input interpolant", "row": row}));
+        out!(
+            "{}",
+            json!({"case": "pulse velocity kept by the input interpolant", "row": row})
+        );
         rows.push(row);
     }
     Ok(json!({"case": "interpolation", "rows": rows}))
+}
+
+/// The basin: every start of the grid on every record, by both starts; one line per record
+/// and start, with the largest distance of a fit from the first in standard errors.
+fn basin(rtol: f64) -> Result<serde_json::Value> {
+    use rayon::prelude::*;
+    use ris_calibrate::synth::{SynthSpec, free_response};
+    use ris_calibrate::{StartFrom, Status};
+    let records = [
+        (1, 90.0, 0.122, 20.0, 256.0),
+        (2, 90.0, 0.122, 20.0, 1000.0),
+        (4, 45.0, 0.2, 20.0, 256.0),
+        (2, 60.0, 0.122, 60.0, 256.0),
+        (1, 30.0, 0.122, 60.0, 1000.0),
+    ];
+    let starts: Vec<(f64, f64)> = [0.0707, 0.088, 0.106, 0.127, 0.159]
+        .iter()
+        .flat_map(|s| [0.4, 1.2, 3.6].map(|d| (*s, d)))
+        .collect();
+    let mut rows = Vec::new();
+    for (n, angle, ey, duration, fs) in records {
+        let mut truth = System::with_cabinets(n);
+        truth.ey_m = ey;
+        truth.bowl.slope = 0.106;
+        truth.damping.scale = 1.2;
+        let spec = SynthSpec {
+            fs_hz: fs,
+            duration_s: duration,
+            angle_deg: angle,
+            seed: 7,
+            ..SynthSpec::default()
+        };
+        let rec = free_response(&truth, &spec)?;
+        let mut sys = System::with_cabinets(n);
+        sys.ey_m = ey;
+        let params = parse_fit("slope,damping_scale", n + 1)?;
+        for start in [StartFrom::Record, StartFrom::System] {
+            let fits: Vec<(f64, Report)> = starts
+                .par_iter()
+                .map(|&(s0, d0)| {
+                    let mut s = sys.clone();
+                    s.bowl.slope = s0;
+                    s.damping.scale = d0;
+                    let problem = Problem::new(rec.clone(), s, None, &BTreeMap::new())?;
+                    let settings = FitSettings {
+                        tol: Tolerances::new(rtol, rtol * 1e-3),
+                        start,
+                        ..FitSettings::default()
+                    };
+                    let t0 = Instant::now();
+                    let r = fit(&[problem], &params, &settings)?;
+                    Ok((t0.elapsed().as_secs_f64(), r))
+                })
+                .collect::<Result<_, ris_calibrate::Error>>()?;
+            let first = &fits[0].1;
+            let spread = fits
+                .iter()
+                .flat_map(|(_, r)| {
+                    ["slope", "damping_scale"]
+                        .map(|k| ((r.fitted[k] - first.fitted[k]) / first.stderr[k]).abs())
+                })
+                .fold(0.0, f64::max);
+            let converged = fits
+                .iter()
+                .filter(|(_, r)| r.status == Status::Converged)
+                .count();
+            let range = |f: &dyn Fn(&(f64, Report)) -> f64| {
+                let v: Vec<f64> = fits.iter().map(f).collect();
+                [
+                    v.iter().copied().fold(f64::MAX, f64::min),
+                    v.iter().copied().fold(f64::MIN, f64::max),
+                ]
+            };
+            let line = json!({
+                "case": "basin", "cabinets": n, "angle_deg": angle, "ey_m": ey,
+                "duration_s": duration, "fs_hz": fs, "start": start, "fits": fits.len(),
+                "converged": converged, "spread_stderr": spread,
+                "iterations": range(&|f| f.1.iterations as f64), "wall_s": range(&|f| f.0),
+                "slope": first.fitted["slope"], "slope_stderr": first.stderr["slope"],
+                "damping_scale": first.fitted["damping_scale"],
+                "damping_scale_stderr": first.stderr["damping_scale"],
+            });
+            out!("{line}");
+            rows.push(line);
+        }
+    }
+    Ok(json!({"case": "basin", "rows": rows.len()}))
 }

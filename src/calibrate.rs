@@ -63,9 +63,18 @@ pub struct Args {
     /// Fit the whole window at once instead of the first cycles first, doubling.
     #[arg(long)]
     no_continuation: bool,
-    /// Iteration limit.
+    /// Iteration limit of the final stage.
     #[arg(long, default_value_t = 40)]
     max_iterations: usize,
+    /// Converged when the relative offset (the Gauss-Newton step in standard errors, per
+    /// √p) is at or below this.
+    #[arg(
+        long,
+        value_name = "X",
+        default_value_t = 1e-3,
+        allow_negative_numbers = true
+    )]
+    offset_tol: f64,
     /// Relative tolerance of the simulations.
     #[arg(long, default_value_t = 1e-8, allow_negative_numbers = true)]
     rtol: f64,
@@ -115,6 +124,7 @@ pub fn with_flags(e: ris_calibrate::Error) -> anyhow::Error {
         "window" => "--window",
         "noise" => "--noise",
         "problems" => "--record",
+        "offset_tol" => "--offset-tol",
         "jacobian" => "--jacobian",
         "fs_hz" => "--fs",
         "duration_s" => "--duration",
@@ -208,6 +218,7 @@ fn run_inner(a: Args) -> Result<()> {
             Start::System => StartFrom::System,
         },
         continuation: !a.no_continuation,
+        offset_tol: a.offset_tol,
         ..FitSettings::default()
     };
     let report = fit(&problems, &params, &settings)?;

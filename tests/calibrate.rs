@@ -511,6 +511,14 @@ fn basin(n: usize, angle: f64, ey: f64, duration: f64, fs: f64) {
                 );
             }
             assert!(r.warnings.is_empty(), "{case}: {:?}", r.warnings);
+            if start == StartFrom::Record {
+                // the half periods along the principal direction give the slope
+                let s = r.start["slope"] / 0.106 - 1.0;
+                assert!(
+                    s.abs() < 0.05,
+                    "{case}: slope read from the record {s:+.3} off"
+                );
+            }
         }
     }
 }

@@ -198,7 +198,18 @@ impl Problem {
 }
 
 /// Checks the request before any run.
-fn validate(problems: &[Problem], params: &[Param]) -> Result<()> {
+fn validate(problems: &[Problem], params: &[Param], s: &FitSettings) -> Result<()> {
+    let positive = [
+        ("offset_tol", s.offset_tol),
+        ("offset_floor", s.offset_floor),
+        ("initial_radius", s.initial_radius),
+    ];
+    if let Some((name, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+        return Err(Error::invalid(
+            *name,
+            format!("{v}: expected a positive number"),
+        ));
+    }
     if problems.is_empty() {
         return Err(Error::invalid("problems", "give at least one record"));
     }
@@ -258,7 +269,7 @@ fn system_start(problems: &[Problem], params: &[Param]) -> Result<Vec<f64>> {
 
 /// Fits `params` to the problems' records.
 pub fn fit(problems: &[Problem], params: &[Param], settings: &FitSettings) -> Result<Report> {
-    validate(problems, params)?;
+    validate(problems, params, settings)?;
     let windows: Vec<(usize, usize)> = problems.iter().map(|p| p.window).collect();
     let full = Target {
         problems,

@@ -7,12 +7,14 @@
 //! lasts
 //! $$T_{1/2}(A; s) = 2\int_0^A \frac{du}{\sqrt{2\,(V(A) - V(u))}},\qquad V(u) = 2g\,\eta(u/2),$$
 //! which in the cone alone is the familiar T = 4√(2A/(g s)). Each measured half cycle
-//! (between successive extrema of the larger displacement channel, at their mean
-//! amplitude) gives one slope by inverting T_{1/2} with the system's own R and r_o; the
-//! estimate is their median. Damping shortens the half cycles a little (the amplitude
+//! (between successive extrema of the displacement along its principal direction, at
+//! their mean amplitude) gives one slope by inverting T_{1/2} with the system's own R and
+//! r_o; the estimate is the median over the first five half cycles (later the motion
+//! shares its energy with rotation and no longer swings like one platform). Damping shortens the half cycles a little (the amplitude
 //! falls within each): the estimate lands within a few per cent, well inside the basin of
 //! a fit of the first cycles.
 
+use super::Problem;
 use super::evaluate::Target;
 use crate::params::{Kind, Param};
 use crate::record::{Channel, GRAVITY};
@@ -21,7 +23,7 @@ use ris_core::System;
 /// Alternating extrema (time, value) of a channel, found with hysteresis.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Oscillation {
-    /// The channel they were read from.
+    /// The channel they were read from (the nearer of the pair, for a projection).
     pub channel: Option<Channel>,
     /// Times and values of the extrema, alternating in sign of the swing.
     pub extrema: Vec<(f64, f64)>,
@@ -64,35 +66,64 @@ fn extrema(t: &[f64], y: &[f64], band: f64) -> Vec<(f64, f64)> {
     out
 }
 
-/// The oscillation of the channel that moves most (displacements before accelerations).
+/// A problem's motion along its principal direction: the pair (ux, uy), else (ax_g, ay_g),
+/// projected on the direction it moves most (a pulse at an angle moves the array along
+/// that angle, and one component alone would show a fraction of the amplitude), with the
+/// pair's noise σ. None without channels.
+fn principal_motion(pr: &Problem, window: (usize, usize)) -> Option<(Channel, Vec<f64>, f64)> {
+    let (i0, i1) = window;
+    for (cx, cy) in [(Channel::Ux, Channel::Uy), (Channel::AxG, Channel::AyG)] {
+        let (x, y) = (pr.record.channel(cx), pr.record.channel(cy));
+        let (x, y, sigma) = match (x, y) {
+            (Some(x), Some(y)) => (&x[i0..i1], &y[i0..i1], pr.noise[&cx].max(pr.noise[&cy])),
+            (Some(x), None) => (&x[i0..i1], &x[i0..i1][..0], pr.noise[&cx]),
+            (None, Some(y)) => (&y[i0..i1][..0], &y[i0..i1], pr.noise[&cy]),
+            (None, None) => continue,
+        };
+        if y.is_empty() {
+            return Some((cx, x.to_vec(), sigma));
+        }
+        if x.is_empty() {
+            return Some((cy, y.to_vec(), sigma));
+        }
+        // the principal axis of the (x, y) cloud about the rest position
+        let (sxx, syy, sxy) = x.iter().zip(y).fold((0.0, 0.0, 0.0), |(a, b, c), (u, v)| {
+            (a + u * u, b + v * v, c + u * v)
+        });
+        let phi = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+        let (c, s) = (phi.cos(), phi.sin());
+        let along = x.iter().zip(y).map(|(u, v)| c * u + s * v).collect();
+        return Some((if c.abs() >= s.abs() { cx } else { cy }, along, sigma));
+    }
+    None
+}
+
+/// The oscillation of the record that moves most, along its principal direction.
 pub(crate) fn oscillation(t: &Target) -> Oscillation {
-    let mut best: Option<(f64, usize, Channel)> = None;
+    let mut best: Option<(f64, usize, Channel, Vec<f64>, f64)> = None;
     for (k, pr) in t.problems.iter().enumerate() {
-        for (c, v) in &pr.record.channels {
-            let (i0, i1) = t.windows[k];
-            let range = v[i0..i1].iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            let disp = matches!(c, Channel::Ux | Channel::Uy);
-            let score = range / pr.noise[c] + if disp { 1e12 } else { 0.0 };
-            if best.is_none_or(|b| score > b.0) {
-                best = Some((score, k, *c));
-            }
+        let Some((c, y, sigma)) = principal_motion(pr, t.windows[k]) else {
+            continue;
+        };
+        let range = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let disp = matches!(c, Channel::Ux | Channel::Uy);
+        let score = range / sigma + if disp { 1e12 } else { 0.0 };
+        if best.as_ref().is_none_or(|b| score > b.0) {
+            best = Some((score, k, c, y, sigma));
         }
     }
-    let Some((_, k, c)) = best else {
+    let Some((_, k, c, y, sigma)) = best else {
         return Oscillation::default();
     };
-    let pr = &t.problems[k];
-    let (i0, i1) = t.windows[k];
-    let time = &pr.record.time[i0..i1];
-    let y = &pr.record.channel(c).unwrap_or(&[])[i0..i1];
+    let time = &t.problems[k].record.time[t.windows[k].0..t.windows[k].1];
     if time.len() < 8 {
         return Oscillation::default();
     }
     let dt = (time[time.len() - 1] - time[0]) / (time.len() - 1) as f64;
     let w = ((0.01 / dt).round() as usize).max(1);
-    let ys = smooth(y, w);
+    let ys = smooth(&y, w);
     let peak = ys.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let band = (6.0 * pr.noise[&c] / (w as f64).sqrt()).max(0.02 * peak);
+    let band = (6.0 * sigma / (w as f64).sqrt()).max(0.02 * peak);
     Oscillation {
         channel: Some(c),
         extrema: extrema(time, &ys, band),
@@ -132,7 +163,10 @@ fn invert_half_period(sys: &System, a: f64, half: f64, lo: f64, hi: f64) -> f64 
     0.5 * (lo + hi)
 }
 
-/// The slope read from the record's half cycles, if it has any in the cone.
+/// How many half cycles the slope is read from.
+const FIRST_HALF_CYCLES: usize = 5;
+
+/// The slope read from the record's first half cycles, if it has any in the cone.
 pub(crate) fn slope_from_periods(
     sys: &System,
     osc: &Oscillation,
@@ -141,9 +175,12 @@ pub(crate) fn slope_from_periods(
     let channel = osc.channel?;
     let (lo, hi) = (bounds.0.max(1e-3), bounds.1.min(1.0));
     let mut slopes: Vec<f64> = match channel {
+        // the first half cycles: later the motion shares its energy with rotation and
+        // the other bearings' modes, and no longer swings like one platform
         Channel::Ux | Channel::Uy => osc
             .extrema
             .windows(2)
+            .take(FIRST_HALF_CYCLES)
             .filter_map(|w| {
                 let a = 0.5 * (w[0].1.abs() + w[1].1.abs());
                 // beyond the lip the half cycle holds impacts; near the centre, noise
@@ -155,6 +192,7 @@ pub(crate) fn slope_from_periods(
         _ => osc
             .extrema
             .iter()
+            .take(FIRST_HALF_CYCLES)
             .map(|e| {
                 let a = e.1.abs().min(0.99);
                 (a / (1.0 - a * a).sqrt()).clamp(lo, hi)
@@ -169,7 +207,8 @@ pub(crate) fn slope_from_periods(
 }
 
 /// The damping scale minimising the cost over `t` with the other parameters at `p`, by
-/// golden-section search in log(scale) over a factor of ten either side of `p[k]`.
+/// golden-section search in log(scale) over a factor of ten either side of `p[k]`, to about
+/// ±10% (a start needs no more).
 pub(crate) fn damping_by_line_search(t: &Target, p: &[f64], k: usize, evals: &mut usize) -> f64 {
     let q: &Param = &t.params[k];
     debug_assert_eq!(q.kind, Kind::DampingScale);
@@ -188,7 +227,7 @@ pub(crate) fn damping_by_line_search(t: &Target, p: &[f64], k: usize, evals: &mu
     let (mut a, mut b) = (lo, hi);
     let (mut x1, mut x2) = (b - phi * (b - a), a + phi * (b - a));
     let (mut f1, mut f2) = (cost(x1), cost(x2));
-    for _ in 0..14 {
+    for _ in 0..8 {
         if f1 <= f2 {
             b = x2;
             x2 = x1;
