@@ -120,12 +120,13 @@ pub fn with_flags(e: ris_calibrate::Error) -> anyhow::Error {
     };
     let flag = match field.as_str() {
         "fit" | "params" => "--fit",
+        // a parameter's own name (its bounds, the lip it needs) speaks for itself
         "bounds" => "--bounds",
         "window" => "--window",
         "noise" => "--noise",
         "problems" => "--record",
+        "jacobian" => return anyhow::anyhow!("--jacobian: {message} (--jacobian fd)"),
         "offset_tol" => "--offset-tol",
-        "jacobian" => "--jacobian",
         "fs_hz" => "--fs",
         "duration_s" => "--duration",
         "noise_disp_m" => "--noise-disp",

@@ -149,7 +149,7 @@ impl Observer for Sampler<'_> {
 
 struct Simulate<'a> {
     rec: &'a FreeResponseRecord,
-    interpolation: Interpolation,
+    input: &'a Interpolated,
     window: (usize, usize),
     chain: Option<&'a DMatrix<f64>>,
     p: usize,
@@ -160,8 +160,7 @@ impl ModelVisitor for Simulate<'_> {
     type Output = Result<Response>;
     fn visit<M: Model>(self, model: &M) -> Result<Response> {
         let n = model.n_states();
-        let input = Interpolated::new(self.rec.input.clone(), self.interpolation);
-        let ground = Excitation::new(input, 1.0, 0.0);
+        let ground = Excitation::new(self.input, 1.0, 0.0);
         let times = &self.rec.time[self.window.0..self.window.1];
         let Some(&t_end) = times.last() else {
             return Err(Error::invalid("window", "the window holds no samples"));
@@ -178,7 +177,7 @@ impl ModelVisitor for Simulate<'_> {
                 let names = model.param_names();
                 if names.is_empty() {
                     return Err(Error::invalid(
-                        "sensitivities",
+                        "jacobian",
                         format!(
                             "the {} model has no parameter Jacobian; use finite differences",
                             model.name()
@@ -286,6 +285,21 @@ pub fn respond_through(
     with_sens: bool,
     tol: &Tolerances,
 ) -> Result<Response> {
+    let input = Interpolated::new(rec.input.clone(), interpolation);
+    respond_input(base, rec, &input, params, values, window, with_sens, tol)
+}
+
+/// [`respond`] driven by `input` (the record's input, interpolated once for many runs).
+pub(crate) fn respond_input(
+    base: &System,
+    rec: &FreeResponseRecord,
+    input: &Interpolated,
+    params: &[Param],
+    values: &[f64],
+    window: (usize, usize),
+    with_sens: bool,
+    tol: &Tolerances,
+) -> Result<Response> {
     let sys = apply(base, params, values)?;
     let c = if with_sens {
         Some(chain(&sys, params)?)
@@ -311,7 +325,7 @@ pub fn respond_through(
         choice,
         Simulate {
             rec,
-            interpolation,
+            input,
             window,
             chain: c.as_ref(),
             p: params.len(),

@@ -4,7 +4,7 @@
 use super::{JacobianSource, Problem};
 use crate::error::{Error, Result};
 use crate::params::Param;
-use crate::residuals::respond_through;
+use crate::residuals::respond_input;
 use nalgebra::{DMatrix, DVector};
 use ris_core::integrate::Tolerances;
 
@@ -49,10 +49,10 @@ impl Target<'_> {
         let mut row = 0;
         for (pr, &window) in self.problems.iter().zip(self.windows) {
             *evals += 1;
-            let resp = respond_through(
+            let resp = respond_input(
                 &pr.system,
                 &pr.record,
-                pr.interpolation,
+                &pr.input,
                 self.params,
                 p,
                 window,

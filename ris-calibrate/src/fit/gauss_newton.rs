@@ -11,9 +11,9 @@
 //!
 //! The sensitivities are exact only to the simulations' tolerance, and with hundreds of
 //! thousands of residuals a Jacobian error ε puts a floor of about ε√(m/p) under the
-//! offset. A solve whose steps no longer lower the cost while the offset is below a
-//! looser floor (a few hundredths of a standard error) has found the minimum as well as
-//! the simulations can tell, and says so.
+//! offset. A solve whose trial step fails to lower the cost while the offset is already
+//! below a looser floor (a few hundredths of a standard error) has found the minimum as
+//! well as the simulations can tell, and says so.
 
 use super::evaluate::Target;
 use super::step::{scaled_norm, step};
@@ -28,9 +28,9 @@ pub(crate) struct Controls {
     pub max_iterations: usize,
     /// Converged when the relative offset is at or below this.
     pub offset_tol: f64,
-    /// Converged too when no step lowers the cost and the relative offset is at or below
-    /// this: the minimum is found to the precision of the simulations and their
-    /// sensitivities.
+    /// Converged too when a trial step fails to lower the cost and the relative offset is
+    /// at or below this: the minimum is found to the precision of the simulations and
+    /// their sensitivities.
     pub offset_floor: f64,
     /// Stalled when the trust radius shrinks below this (scaled).
     pub xtol: f64,
@@ -67,14 +67,18 @@ pub(crate) fn relative_offset(j: &DMatrix<f64>, r: &DVector<f64>, p: &[f64], t: 
     let free: Vec<usize> = (0..p.len())
         .filter(|&k| {
             let q = &t.params[k];
-            let tight = |b: f64| (p[k] - b).abs() <= 1e-12 * (1.0 + b.abs());
+            let tight = |b: f64| b.is_finite() && (p[k] - b).abs() <= 1e-12 * (1.0 + b.abs());
             // held at a bound when the descent direction −g points outside it
             !(tight(q.lower) && g[k] > 0.0 || tight(q.upper) && g[k] < 0.0)
         })
         .collect();
     let (m, nf) = (r.len(), free.len());
-    if nf == 0 || m <= nf {
+    if nf == 0 {
         return 0.0;
+    }
+    if m <= nf {
+        // no residual variance to compare with: never converged by this test
+        return f64::INFINITY;
     }
     let jf = DMatrix::from_fn(m, nf, |i, c| j[(i, free[c])]);
     let mut qtr = r.clone();
@@ -161,10 +165,17 @@ pub(crate) fn solve(
         let dnorm = scaled_norm(&s.delta, d);
         let trial: Vec<f64> = p.iter().zip(&s.delta).map(|(a, b)| a + b).collect();
         // a trial where the model is invalid or the run fails is a rejected step
-        let cost_t = t.cost(&trial, evals).unwrap_or_else(|e| {
-            last_failure = Some(e);
-            f64::INFINITY
-        });
+        let cost_t = match t.cost(&trial, evals) {
+            Ok(c) if c.is_finite() => c,
+            Ok(c) => {
+                last_failure = Some(format!("the cost is {c}"));
+                f64::INFINITY
+            }
+            Err(e) => {
+                last_failure = Some(e);
+                f64::INFINITY
+            }
+        };
         let (actual, pred) = (cost - cost_t, cost - s.predicted);
         let rho = if pred > 0.0 { actual / pred } else { -1.0 };
         if rho < 0.25 {
@@ -184,7 +195,7 @@ pub(crate) fn solve(
         rejects += 1;
         if offset <= c.offset_floor {
             let reason = format!(
-                "relative offset {offset:.2e}, at or below {:.0e}, and no step lowers the cost: the minimum to the precision of the simulations",
+                "relative offset {offset:.2e}, at or below {:.0e}, and the trial step does not lower the cost: the minimum to the precision of the simulations",
                 c.offset_floor
             );
             return Ok(end(
@@ -218,5 +229,64 @@ pub(crate) fn solve(
                 offset,
             ));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::parse_fit;
+    use ris_core::integrate::Tolerances;
+
+    /// J (m × 2) and a residual J a + e with e orthogonal to J's columns, ‖e‖² = (m − 2) σ².
+    fn linear_case(a: [f64; 2], sigma: f64) -> (DMatrix<f64>, DVector<f64>) {
+        let m = 40;
+        let j = DMatrix::from_fn(
+            m,
+            2,
+            |i, k| if k == 0 { 1.0 } else { (i as f64 * 0.37).sin() },
+        );
+        let mut e = DVector::from_fn(
+            m,
+            |i, _| if i % 2 == 0 { 1.0 } else { -1.0 } * (1.0 + 0.1 * i as f64),
+        );
+        let qr = j.clone().qr();
+        let q = qr.q();
+        let proj = &q * (q.transpose() * &e);
+        e -= proj;
+        e *= sigma * ((m - 2) as f64).sqrt() / e.norm();
+        (j.clone(), &j * DVector::from_row_slice(&a) + e)
+    }
+
+    #[test]
+    fn the_offset_is_the_step_in_standard_errors() {
+        let params = parse_fit("slope,damping_scale", 2).unwrap();
+        let tol = Tolerances::new(1e-8, 1e-11);
+        let t = Target {
+            problems: &[],
+            windows: &[],
+            params: &params,
+            tol: &tol,
+        };
+        let p = [0.1, 1.0];
+        // at the least-squares minimum the offset vanishes
+        let (j, r) = linear_case([0.0, 0.0], 2.0);
+        assert!(relative_offset(&j, &r, &p, &t) < 1e-12);
+        // off it: ‖J a‖/√p over the residual's σ (2), the same for any number of samples
+        let (j, r) = linear_case([0.3, -0.2], 2.0);
+        let want = (&j * DVector::from_row_slice(&[0.3, -0.2])).norm() / 2f64.sqrt() / 2.0;
+        let got = relative_offset(&j, &r, &p, &t);
+        assert!((got / want - 1.0).abs() < 1e-10, "{got} vs {want}");
+        // a residual smaller than the stated noise is compared with the noise (σ = 1)
+        let (j, r) = linear_case([0.3, -0.2], 0.01);
+        let want = (&j * DVector::from_row_slice(&[0.3, -0.2])).norm() / 2f64.sqrt();
+        let got = relative_offset(&j, &r, &p, &t);
+        assert!((got / want - 1.0).abs() < 1e-10, "{got} vs {want}");
+        // a parameter held at its lower bound by the gradient does not count
+        let (j, r) = linear_case([0.0, 0.0], 2.0);
+        let mut r = r;
+        r += j.column(0) * 0.5; // pushes parameter 0 down, against its bound
+        let at_bound = [params[0].lower, 1.0];
+        assert!(relative_offset(&j, &r, &at_bound, &t) < 0.5 * relative_offset(&j, &r, &p, &t));
     }
 }

@@ -33,9 +33,10 @@ use crate::residuals::respond_through;
 use evaluate::{Target, scale_of};
 use ris_core::System;
 use ris_core::integrate::Tolerances;
-use ris_core::record::Interpolation;
+use ris_core::record::{Interpolated, Interpolation};
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 /// Where the residual Jacobian comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -51,8 +52,9 @@ pub enum JacobianSource {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
-    /// The relative offset fell to the tolerance: the estimates are at the minimum to a
-    /// small fraction of their standard errors.
+    /// The relative offset fell to the tolerance (or below the floor, with a trial step
+    /// that did not lower the cost): the estimates are at the minimum to a small fraction
+    /// of their standard errors.
     Converged,
     /// The iteration limit was reached.
     MaxIterations,
@@ -82,8 +84,8 @@ pub struct FitSettings {
     pub max_iterations: usize,
     /// Converged when the relative offset is at or below this (default 1e-3).
     pub offset_tol: f64,
-    /// Converged also when no step lowers the cost and the relative offset is at or below
-    /// this (default 0.05): the simulations cannot resolve a better minimum.
+    /// Converged also when a trial step fails to lower the cost and the relative offset is
+    /// at or below this (default 0.05): the simulations cannot resolve a better minimum.
     pub offset_floor: f64,
     /// Stalled when the trust radius shrinks below this (scaled; default 1e-9).
     pub xtol: f64,
@@ -132,8 +134,11 @@ pub struct Problem {
     /// Sample range [first, last) in the fit.
     pub window: (usize, usize),
     /// How the record's input samples are joined (the record's declaration, else
-    /// [`DEFAULT_INTERPOLATION`]).
+    /// [`DEFAULT_INTERPOLATION`]); set it with [`Problem::with_interpolation`].
     pub interpolation: Interpolation,
+    /// The record's input through `interpolation`, built once for every run of the fit
+    /// (from the record's input as it was when the problem was made).
+    input: Arc<Interpolated>,
 }
 
 impl Problem {
@@ -169,30 +174,41 @@ impl Problem {
                 .copied()
                 .unwrap_or_else(|| estimate_noise(&v[i0..i1]));
             if !(s > 0.0 && s.is_finite()) {
+                let why = if given.contains_key(c) {
+                    "expected a positive σ".to_string()
+                } else if i1 - i0 < 8 {
+                    format!(
+                        "cannot be estimated from {} samples: give the channel's σ",
+                        i1 - i0
+                    )
+                } else {
+                    "estimated as zero (a channel without noise?): give the channel's σ".to_string()
+                };
                 return Err(Error::invalid(
                     "noise",
-                    format!(
-                        "{} of {}: noise level {s} (give the channel's σ)",
-                        c.column(),
-                        record.name
-                    ),
+                    format!("{} of {}: noise level {s} {why}", c.column(), record.name),
                 ));
             }
             noise.insert(*c, s);
         }
         let interpolation = record.input_interpolation.unwrap_or(DEFAULT_INTERPOLATION);
+        let input = Arc::new(Interpolated::new(record.input.clone(), interpolation));
         Ok(Self {
             record,
             system,
             noise,
             window: (i0, i1),
             interpolation,
+            input,
         })
     }
 
     /// The same problem with its input interpolated by `interpolation`.
     pub fn with_interpolation(mut self, interpolation: Interpolation) -> Self {
-        self.interpolation = interpolation;
+        if interpolation != self.interpolation {
+            self.interpolation = interpolation;
+            self.input = Arc::new(Interpolated::new(self.record.input.clone(), interpolation));
+        }
         self
     }
 }
@@ -305,11 +321,9 @@ pub fn fit(problems: &[Problem], params: &[Param], settings: &FitSettings) -> Re
         .collect();
     let start_values = p.clone();
     let (outcome, stage_reports) = stages::run(&full, &plan, p, &d, settings, &mut evals)?;
-    let sensitivity = if settings.input_sensitivity {
-        Some(input_sensitivity(&full, &outcome, &mut evals)?)
-    } else {
-        None
-    };
+    let sensitivity = settings
+        .input_sensitivity
+        .then(|| input_sensitivity(&full, &outcome, &mut evals));
     report::build(report::Parts {
         target: &full,
         outcome,
@@ -352,12 +366,13 @@ fn read_start(
 
 /// How far each estimate moves, in standard errors, when every record's input is
 /// interpolated the other way: one Gauss–Newton step from the solution with the other
-/// input's residuals (first order in the change of input).
+/// input's residuals (first order in the change of input). A run that fails with the other
+/// input gives the failure instead.
 fn input_sensitivity(
     full: &Target,
     outcome: &gauss_newton::Outcome,
     evals: &mut usize,
-) -> Result<report::InputSensitivity> {
+) -> std::result::Result<report::InputSensitivity, String> {
     let other = |i: Interpolation| match i {
         Interpolation::Linear => Interpolation::Cubic,
         _ => Interpolation::Linear,
@@ -371,10 +386,18 @@ fn input_sensitivity(
         problems: &flipped,
         ..*full
     };
-    let (r_alt, _) = alt.evaluate(&outcome.p, None, evals)?;
+    let (r_alt, _) = alt
+        .evaluate(&outcome.p, None, evals)
+        .map_err(|e| e.to_string())?;
     let shift = covariance::gauss_newton_step(&outcome.j, &r_alt);
+    let first = flipped[0].interpolation;
+    let same = flipped.iter().all(|p| p.interpolation == first);
     Ok(report::InputSensitivity {
-        interpolation: flipped[0].interpolation,
+        description: if same {
+            first.name().to_string()
+        } else {
+            "the other way".to_string()
+        },
         shift,
     })
 }

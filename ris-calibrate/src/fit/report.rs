@@ -35,8 +35,8 @@ pub struct StageReport {
 /// How far the estimates move under the other input interpolation.
 #[derive(Clone, Debug)]
 pub(crate) struct InputSensitivity {
-    /// The other interpolation.
-    pub interpolation: Interpolation,
+    /// The other interpolation, as said in warnings ("linear", "cubic", "the other way").
+    pub description: String,
     /// The first-order shift of each estimate.
     pub shift: Vec<f64>,
 }
@@ -97,7 +97,7 @@ pub(crate) struct Parts<'a> {
     pub outcome: Outcome,
     pub start: Vec<f64>,
     pub stages: Vec<StageReport>,
-    pub input_sensitivity: Option<InputSensitivity>,
+    pub input_sensitivity: Option<std::result::Result<InputSensitivity, String>>,
     pub evaluations: usize,
     pub jacobian: JacobianSource,
 }
@@ -143,6 +143,26 @@ fn misfit_warning(chi2: f64, fits: &ChannelFit) -> Option<String> {
     Some(format!(
         "misfit: χ²/(m − p) = {chi2:.4}, far above 1: the model does not explain the record to its noise; worst channel {worst}"
     ))
+}
+
+/// Fills in `input_sensitivity` and warns where it exceeds a standard error (for records
+/// that do not declare their interpolation).
+fn input_warnings(r: &mut Report, t: &Target, sens: &InputSensitivity) {
+    // a record that declares its interpolation states how its input is to be read
+    let undeclared = t
+        .problems
+        .iter()
+        .any(|p| p.record.input_interpolation.is_none());
+    for (k, q) in t.params.iter().enumerate() {
+        let z = sens.shift[k] / r.stderr[&q.name];
+        r.input_sensitivity.insert(q.name.clone(), z);
+        if undeclared && z.abs() > INPUT_SENSITIVITY_WARNING {
+            r.warnings.push(format!(
+                "input: {} moves by {z:.2} standard errors when the input is interpolated {} instead: the interval is narrower than the sampled input allows",
+                q.name, sens.description
+            ));
+        }
+    }
 }
 
 /// Builds the report.
@@ -220,23 +240,12 @@ pub(crate) fn build(parts: Parts) -> Result<Report> {
         );
     }
     r.warnings.extend(misfit_warning(s2, &fits));
-    if let Some(sens) = &parts.input_sensitivity {
-        for (k, q) in params.iter().enumerate() {
-            let z = sens.shift[k] / r.stderr[&q.name];
-            r.input_sensitivity.insert(q.name.clone(), z);
-            // a record that declares its interpolation states how its input is to be read
-            let undeclared = t
-                .problems
-                .iter()
-                .any(|p| p.record.input_interpolation.is_none());
-            if undeclared && z.abs() > INPUT_SENSITIVITY_WARNING {
-                r.warnings.push(format!(
-                    "input: {} moves by {z:.2} standard errors when the input is interpolated {} instead: the interval is narrower than the sampled input allows",
-                    q.name,
-                    sens.interpolation.name()
-                ));
-            }
-        }
+    match &parts.input_sensitivity {
+        Some(Ok(sens)) => input_warnings(&mut r, t, sens),
+        Some(Err(e)) => r.warnings.push(format!(
+            "input: the run with the other input interpolation failed ({e}); no input_sensitivity"
+        )),
+        None => {}
     }
     Ok(r)
 }

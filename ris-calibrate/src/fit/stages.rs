@@ -34,7 +34,8 @@ pub(crate) fn plan(problems: &[Problem], osc: &Oscillation) -> Vec<Vec<(usize, u
     let begin = (0..problems.len()).map(start_of).fold(f64::MAX, f64::min);
     let mut out = Vec::new();
     let mut end = first_end;
-    while end < last {
+    // the first extremum lies after the window's start, so each stage doubles a positive span
+    while end < last && end > begin {
         let windows: Vec<(usize, usize)> = problems
             .iter()
             .zip(&full)
@@ -44,10 +45,14 @@ pub(crate) fn plan(problems: &[Problem], osc: &Oscillation) -> Vec<Vec<(usize, u
                 (i0, cut.max((i0 + 16).min(i1)))
             })
             .collect();
-        out.push(windows);
+        if out.last() != Some(&windows) {
+            out.push(windows);
+        }
         end = begin + 2.0 * (end - begin);
     }
-    out.push(full);
+    if out.last() != Some(&full) {
+        out.push(full);
+    }
     out
 }
 

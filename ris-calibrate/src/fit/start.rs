@@ -27,6 +27,9 @@ pub(crate) struct Oscillation {
     pub channel: Option<Channel>,
     /// Times and values of the extrema, alternating in sign of the swing.
     pub extrema: Vec<(f64, f64)>,
+    /// The last time the table input exceeds a tenth of its peak (s): before it, total
+    /// accelerations carry the table's own.
+    pub input_active_until: f64,
 }
 
 /// A centred moving average over `w` samples (edges averaged over what exists).
@@ -124,9 +127,20 @@ pub(crate) fn oscillation(t: &Target) -> Oscillation {
     let ys = smooth(&y, w);
     let peak = ys.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let band = (6.0 * sigma / (w as f64).sqrt()).max(0.02 * peak);
+    let input = &t.problems[k].record.input;
+    let peak_input = input
+        .accel
+        .iter()
+        .fold(0.0f64, |m, a| m.max(a[0].hypot(a[1])));
+    let input_active_until = input
+        .accel
+        .iter()
+        .rposition(|a| a[0].hypot(a[1]) > 0.1 * peak_input)
+        .map_or(0.0, |i| input.time[i]);
     Oscillation {
         channel: Some(c),
         extrema: extrema(time, &ys, band),
+        input_active_until,
     }
 }
 
@@ -174,6 +188,9 @@ pub(crate) fn slope_from_periods(
 ) -> Option<f64> {
     let channel = osc.channel?;
     let (lo, hi) = (bounds.0.max(1e-3), bounds.1.min(1.0));
+    if !(lo < hi) {
+        return None;
+    }
     let mut slopes: Vec<f64> = match channel {
         // the first half cycles: later the motion shares its energy with rotation and
         // the other bearings' modes, and no longer swings like one platform
@@ -192,6 +209,7 @@ pub(crate) fn slope_from_periods(
         _ => osc
             .extrema
             .iter()
+            .filter(|e| e.0 > osc.input_active_until)
             .take(FIRST_HALF_CYCLES)
             .map(|e| {
                 let a = e.1.abs().min(0.99);

@@ -14,7 +14,8 @@
 //!
 //! Both interpolants pass through every sample and are continuous; their slope may jump
 //! at a sample, and those samples (and only those) are the signal's breakpoints, so an
-//! integrator steps freely through the quiet stretches of a record.
+//! integrator steps freely where the samples lie exactly on one line or cubic (a logged
+//! input at rest); a noisy input has a breakpoint at every sample.
 
 use super::{Record, Signal};
 use serde::{Deserialize, Serialize};
@@ -141,15 +142,19 @@ fn eno_stencil(time: &[f64], accel: &[[f64; 2]], a: usize, k: usize) -> usize {
     lo
 }
 
-/// The divided difference of samples lo..=hi of axis `a`.
+/// The divided difference of samples lo..=hi (at most four) of axis `a`.
 fn divided_difference(time: &[f64], accel: &[[f64; 2]], a: usize, lo: usize, hi: usize) -> f64 {
-    let mut d: Vec<f64> = (lo..=hi).map(|i| accel[i][a]).collect();
-    for order in 1..d.len() {
-        for i in (order..d.len()).rev() {
+    let len = hi - lo + 1;
+    let mut d = [0.0; 4];
+    for (i, v) in d.iter_mut().take(len).enumerate() {
+        *v = accel[lo + i][a];
+    }
+    for order in 1..len {
+        for i in (order..len).rev() {
             d[i] = (d[i] - d[i - 1]) / (time[lo + i] - time[lo + i - order]);
         }
     }
-    d[d.len() - 1]
+    d[len - 1]
 }
 
 /// The cubic through the ENO stencil of interval k, as coefficients in s = t − t_k.
@@ -157,8 +162,11 @@ fn eno_cubic(time: &[f64], accel: &[[f64; 2]], a: usize, k: usize) -> [f64; 4] {
     let n = time.len().min(4);
     let lo = eno_stencil(time, accel, a, k);
     // Newton form on nodes x_j = t_{lo+j} − t_k, expanded into powers of s
-    let x: Vec<f64> = (0..n).map(|j| time[lo + j] - time[k]).collect();
-    let mut d: Vec<f64> = (0..n).map(|j| accel[lo + j][a]).collect();
+    let (mut x, mut d) = ([0.0; 4], [0.0; 4]);
+    for j in 0..n {
+        x[j] = time[lo + j] - time[k];
+        d[j] = accel[lo + j][a];
+    }
     for order in 1..n {
         for i in (order..n).rev() {
             d[i] = (d[i] - d[i - 1]) / (x[i] - x[i - order]);
