@@ -203,37 +203,69 @@ fn long_record(a: &Args) -> Result<serde_json::Value> {
     Ok(json!({"case": "long record", "methods": rows}))
 }
 
-/// The velocity change of the MODEL-NOTES pulse kept by each interpolant of its samples,
-/// relative error at the end of the first pulse (Simpson's rule, 64 panels per sample).
+/// The velocity change kept by each interpolant of a pulse's samples, relative error at
+/// 0.2 s after its start (Simpson's rule, 64 panels per sample): the MODEL-NOTES pulse
+/// (20 ms half-sines, with corners) and smooth (C∞) bumps of 40 and 80 ms.
 fn interpolation_table() -> Result<serde_json::Value> {
     use ris_core::record::{Interpolated, Interpolation, Record, Signal, TablePulse};
     let pulse = TablePulse::default();
+    let bump = |width: f64| {
+        // exp(−1/(1 − x²)) on |x| < 1, scaled to a velocity change of 0.75 m/s
+        let shape = move |t: f64| {
+            let x = 2.0 * (t - 0.1) / width - 1.0;
+            if x.abs() < 1.0 {
+                (-1.0 / (1.0 - x * x)).exp()
+            } else {
+                0.0
+            }
+        };
+        let area = simpson(&shape, 0.1, 0.1 + width, 20_000);
+        move |t: f64| 0.75 * shape(t) / area
+    };
+    let signals: Vec<(&str, Box<dyn Fn(f64) -> f64>)> = vec![
+        (
+            "half-sine pulse (MODEL-NOTES)",
+            Box::new(|t| pulse.sample(t)[0]),
+        ),
+        ("smooth bump, 40 ms", Box::new(bump(0.04))),
+        ("smooth bump, 80 ms", Box::new(bump(0.08))),
+    ];
     let mut rows = Vec::new();
-    for fs in [256.0, 512.0, 1000.0, 2000.0] {
-        let t: Vec<f64> = (0..=(0.2 * fs) as usize).map(|k| k as f64 / fs).collect();
-        let samples = t.iter().map(|x| pulse.sample(*x)).collect();
-        let rec = Record::new("pulse", t, samples, true)?;
-        let mut row = json!({"fs_hz": fs});
-        for kind in [Interpolation::Linear, Interpolation::Cubic] {
-            let s = Interpolated::new(rec.clone(), kind);
-            let n = (0.2 * fs) as usize * 64;
-            let h = 0.2 / n as f64;
-            let f = |x: f64| s.sample(x)[0];
-            let v: f64 = (0..n)
-                .map(|i| {
-                    let (a, b) = (i as f64 * h, (i + 1) as f64 * h);
-                    h / 6.0 * (f(a) + 4.0 * f(0.5 * (a + b)) + f(b))
-                })
-                .sum();
-            row[format!("{}_velocity_error", kind.name())] = json!(v / pulse.velocity - 1.0);
+    for (name, f) in &signals {
+        let exact = simpson(f.as_ref(), 0.0, 0.3, 300_000);
+        for fs in [256.0, 512.0, 1000.0, 2000.0] {
+            let t: Vec<f64> = (0..=(0.3 * fs) as usize).map(|k| k as f64 / fs).collect();
+            let samples = t.iter().map(|x| [f(*x), 0.0]).collect();
+            let rec = Record::new("pulse", t, samples, true)?;
+            let mut row = json!({"signal": name, "fs_hz": fs});
+            for kind in [
+                Interpolation::Linear,
+                Interpolation::Cubic,
+                Interpolation::Spline,
+            ] {
+                let s = Interpolated::new(rec.clone(), kind);
+                let v = simpson(&|x| s.sample(x)[0], 0.0, 0.3, (0.3 * fs) as usize * 64);
+                row[format!("{}_velocity_error", kind.name())] = json!(v / exact - 1.0);
+            }
+            out!(
+                "{}",
+                json!({"case": "pulse velocity kept by the input interpolant", "row": row})
+            );
+            rows.push(row);
         }
-        out!(
-            "{}",
-            json!({"case": "pulse velocity kept by the input interpolant", "row": row})
-        );
-        rows.push(row);
     }
     Ok(json!({"case": "interpolation", "rows": rows}))
+}
+
+/// ∫ f over [a, b] by Simpson's rule on `n` panels.
+fn simpson(f: &dyn Fn(f64) -> f64, a: f64, b: f64, n: usize) -> f64 {
+    let h = (b - a) / n as f64;
+    (0..n)
+        .map(|i| {
+            let (x0, x1) = (a + i as f64 * h, a + (i + 1) as f64 * h);
+            h / 6.0 * (f(x0) + 4.0 * f(0.5 * (x0 + x1)) + f(x1))
+        })
+        .sum()
 }
 
 /// The basin: every start of the grid on every record, by both starts; one line per record

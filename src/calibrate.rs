@@ -51,9 +51,9 @@ pub struct Args {
     /// Jacobian: sensitivity (forward sensitivity equations) or fd (central differences).
     #[arg(long, value_enum, default_value_t = Jacobian::Sensitivity)]
     jacobian: Jacobian,
-    /// How the table input's samples are joined: cubic (ENO: keeps a sampled pulse's
-    /// velocity) or linear. Default: what the record declares (`# input_interpolation`),
-    /// else cubic.
+    /// How the table input's samples are joined: spline (natural cubic spline: smooth
+    /// motions), cubic (ENO: keeps the velocity of a pulse whose corners fall on samples)
+    /// or linear. Default: what the record declares (`# input_interpolation`), else spline.
     #[arg(long, value_enum, value_name = "KIND")]
     input_interpolation: Option<InputInterpolation>,
     /// Where the fit starts: record (slope from the measured half periods, damping by a
@@ -102,6 +102,8 @@ pub enum InputInterpolation {
     Linear,
     /// Harten's cubic ENO interpolant.
     Cubic,
+    /// The natural cubic spline.
+    Spline,
 }
 
 /// The start, as a flag.
@@ -200,6 +202,7 @@ fn run_inner(a: Args) -> Result<()> {
             problem = problem.with_interpolation(match i {
                 InputInterpolation::Linear => Interpolation::Linear,
                 InputInterpolation::Cubic => Interpolation::Cubic,
+                InputInterpolation::Spline => Interpolation::Spline,
             });
         }
         problems.push(problem);

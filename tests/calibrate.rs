@@ -526,7 +526,7 @@ fn basin(n: usize, angle: f64, ey: f64, duration: f64, fs: f64) {
 #[test]
 fn the_intervals_cover_the_truth_of_a_smooth_pulse_through_the_cubic_input() {
     // the model driven by the closed-form half-sines, the fit by the cubic ENO interpolant
-    // of their 1 kHz samples (the records declare no interpolation: the default)
+    // of their 1 kHz samples, whose corners fall on samples
     let seeds = 24;
     let mut hits = [0usize; 2];
     for seed in 0..seeds {
@@ -537,12 +537,12 @@ fn the_intervals_cover_the_truth_of_a_smooth_pulse_through_the_cubic_input() {
         };
         let rec = free_response(&truth(1), &spec).unwrap();
         assert_eq!(rec.input_interpolation, None);
-        let r = fit_one(rec, 1, "slope,damping_scale", "");
+        let problem = Problem::new(rec, start(1), None, &BTreeMap::new())
+            .unwrap()
+            .with_interpolation(Interpolation::Cubic);
+        let params = parse_fit("slope,damping_scale", 2).unwrap();
+        let r = fit(&[problem], &params, &FitSettings::default()).unwrap();
         assert_eq!(r.status, Status::Converged, "seed {seed}: {}", r.reason);
-        assert_eq!(
-            r.input_interpolation.values().next(),
-            Some(&Interpolation::Cubic)
-        );
         for (k, (name, v)) in [("slope", SLOPE), ("damping_scale", DAMPING)]
             .iter()
             .enumerate()
@@ -554,30 +554,40 @@ fn the_intervals_cover_the_truth_of_a_smooth_pulse_through_the_cubic_input() {
         let coverage = *h as f64 / seeds as f64;
         assert!(coverage >= 0.83, "parameter {k}: coverage {coverage:.2}");
     }
-    // the linear interpolant of the same samples loses 0.2% of the pulse's velocity: its
-    // intervals miss (this is what input_sensitivity measures)
+    // the linear interpolant of the same samples, and the default spline, lose 0.2% of the
+    // pulse's velocity: their intervals miss, and input_sensitivity says so
     let spec = SynthSpec {
         fs_hz: 1000.0,
         analytic_input: true,
         ..spec(2000, 6.0)
     };
     let rec = free_response(&truth(1), &spec).unwrap();
-    let problem = Problem::new(rec, start(1), None, &BTreeMap::new())
-        .unwrap()
-        .with_interpolation(Interpolation::Linear);
-    let params = parse_fit("slope,damping_scale", 2).unwrap();
-    let r = fit(&[problem], &params, &FitSettings::default()).unwrap();
-    assert!(!inside(&r, "slope", SLOPE), "{:?}", r.ci95);
-    assert!(
-        r.input_sensitivity["slope"].abs() > 3.0,
-        "{:?}",
-        r.input_sensitivity
-    );
-    assert!(
-        r.warnings.iter().any(|w| w.starts_with("input: slope")),
-        "{:?}",
-        r.warnings
-    );
+    for interpolation in [Interpolation::Linear, Interpolation::Spline] {
+        let problem = Problem::new(rec.clone(), start(1), None, &BTreeMap::new())
+            .unwrap()
+            .with_interpolation(interpolation);
+        assert_eq!(
+            problem.interpolation == Interpolation::Spline,
+            interpolation == ris_calibrate::DEFAULT_INTERPOLATION
+        );
+        let params = parse_fit("slope,damping_scale", 2).unwrap();
+        let r = fit(&[problem], &params, &FitSettings::default()).unwrap();
+        assert!(
+            !inside(&r, "slope", SLOPE),
+            "{interpolation:?}: {:?}",
+            r.ci95
+        );
+        assert!(
+            r.input_sensitivity["slope"].abs() > 3.0,
+            "{interpolation:?}: {:?}",
+            r.input_sensitivity
+        );
+        assert!(
+            r.warnings.iter().any(|w| w.starts_with("input: slope")),
+            "{interpolation:?}: {:?}",
+            r.warnings
+        );
+    }
 }
 
 #[test]
@@ -600,8 +610,13 @@ fn the_lip_slope_is_recovered_from_a_record_that_reaches_the_lip() {
         peak > 2.0 * truth.bowl.lip_radius_m + 0.02,
         "the balls reach the lip: {peak}"
     );
-    // started at the paper's s_o = 100
-    let r = fit_one(rec.clone(), 2, "slope,damping_scale,lip_slope", "");
+    // started at the paper's s_o = 100; the cubic ENO input keeps the 2 kHz samples'
+    // pulse velocity to 6e-7, which the impacts' s_o is sensitive to
+    let problem = Problem::new(rec.clone(), start(2), None, &BTreeMap::new())
+        .unwrap()
+        .with_interpolation(Interpolation::Cubic);
+    let params = parse_fit("slope,damping_scale,lip_slope", 3).unwrap();
+    let r = fit(&[problem], &params, &FitSettings::default()).unwrap();
     assert_eq!(r.status, Status::Converged, "{}", r.reason);
     assert!(
         (r.fitted["lip_slope"] / 60.0 - 1.0).abs() < 0.1,

@@ -237,7 +237,7 @@ impl FreeResponseRecord {
                             path,
                             i + 1,
                             k,
-                            format!("expected linear or cubic, found '{v}'"),
+                            format!("expected linear, cubic or spline, found '{v}'"),
                         ))
                     })?)
                 }

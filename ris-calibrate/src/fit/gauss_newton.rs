@@ -18,7 +18,7 @@
 use super::evaluate::Target;
 use super::step::{scaled_norm, step};
 use super::{JacobianSource, Status};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 
 /// What one solve may do.
@@ -88,6 +88,54 @@ pub(crate) fn relative_offset(j: &DMatrix<f64>, r: &DVector<f64>, p: &[f64], t: 
     ((tangent / nf as f64) / (normal / (m - nf) as f64).max(1.0)).sqrt()
 }
 
+/// A point of the solve: parameters, residuals, their Jacobian and the cost.
+struct Point {
+    p: Vec<f64>,
+    r: DVector<f64>,
+    j: DMatrix<f64>,
+    cost: f64,
+}
+
+impl Point {
+    /// Evaluates residuals and Jacobian at `p`.
+    fn at(t: &Target, p: Vec<f64>, c: &Controls, evals: &mut usize) -> Result<Self> {
+        let (r, j) = t.evaluate(&p, Some(c.jacobian), evals)?;
+        let j = j.ok_or_else(|| Error::invalid("jacobian", "no Jacobian was computed"))?;
+        let cost = 0.5 * r.norm_squared();
+        Ok(Self { p, r, j, cost })
+    }
+
+    /// The solve's outcome at this point.
+    fn outcome(self, status: Status, reason: String, iterations: usize, offset: f64) -> Outcome {
+        Outcome {
+            p: self.p,
+            r: self.r,
+            j: self.j,
+            cost: self.cost,
+            iterations,
+            status,
+            reason,
+            offset,
+        }
+    }
+}
+
+/// The cost at a trial point; a trial where the model is invalid, the run fails or the
+/// cost is not finite is a rejected step (infinite cost), its reason kept in `failure`.
+fn trial_cost(t: &Target, trial: &[f64], evals: &mut usize, failure: &mut Option<String>) -> f64 {
+    match t.cost(trial, evals) {
+        Ok(c) if c.is_finite() => c,
+        Ok(c) => {
+            *failure = Some(format!("the cost is {c}"));
+            f64::INFINITY
+        }
+        Err(e) => {
+            *failure = Some(e);
+            f64::INFINITY
+        }
+    }
+}
+
 /// Minimises ½‖r‖² over `t` from `p0` (scales `d`), within the parameters' bounds.
 pub(crate) fn solve(
     t: &Target,
@@ -96,87 +144,34 @@ pub(crate) fn solve(
     c: &Controls,
     evals: &mut usize,
 ) -> Result<Outcome> {
-    let mut p = p0;
-    let (mut r, j) = t.evaluate(&p, Some(c.jacobian), evals)?;
-    let mut j = j.expect("a Jacobian was asked for");
-    let mut cost = 0.5 * r.norm_squared();
+    let mut x = Point::at(t, p0, c, evals)?;
     let mut radius = c.initial_radius;
     let (mut iterations, mut rejects) = (0, 0);
     let mut last_failure: Option<String> = None;
-    let end = |status, reason, p, r, j, cost, iterations, offset| Outcome {
-        p,
-        r,
-        j,
-        cost,
-        iterations,
-        status,
-        reason,
-        offset,
-    };
     loop {
-        let offset = relative_offset(&j, &r, &p, t);
+        let offset = relative_offset(&x.j, &x.r, &x.p, t);
         if offset <= c.offset_tol {
             let reason = format!(
                 "relative offset {offset:.2e} at or below {:.0e}",
                 c.offset_tol
             );
-            return Ok(end(
-                Status::Converged,
-                reason,
-                p,
-                r,
-                j,
-                cost,
-                iterations,
-                offset,
-            ));
+            return Ok(x.outcome(Status::Converged, reason, iterations, offset));
         }
         if iterations >= c.max_iterations {
             let reason = format!(
                 "{iterations} iterations without meeting the convergence test (relative offset {offset:.2e})"
             );
-            return Ok(end(
-                Status::MaxIterations,
-                reason,
-                p,
-                r,
-                j,
-                cost,
-                iterations,
-                offset,
-            ));
+            return Ok(x.outcome(Status::MaxIterations, reason, iterations, offset));
         }
         iterations += 1;
-        let s = match step(&j, &r, &p, t.params, d, radius) {
+        let s = match step(&x.j, &x.r, &x.p, t.params, d, radius) {
             Ok(s) => s,
-            Err(e) => {
-                return Ok(end(
-                    Status::Stalled,
-                    e.to_string(),
-                    p,
-                    r,
-                    j,
-                    cost,
-                    iterations,
-                    offset,
-                ));
-            }
+            Err(e) => return Ok(x.outcome(Status::Stalled, e.to_string(), iterations, offset)),
         };
         let dnorm = scaled_norm(&s.delta, d);
-        let trial: Vec<f64> = p.iter().zip(&s.delta).map(|(a, b)| a + b).collect();
-        // a trial where the model is invalid or the run fails is a rejected step
-        let cost_t = match t.cost(&trial, evals) {
-            Ok(c) if c.is_finite() => c,
-            Ok(c) => {
-                last_failure = Some(format!("the cost is {c}"));
-                f64::INFINITY
-            }
-            Err(e) => {
-                last_failure = Some(e);
-                f64::INFINITY
-            }
-        };
-        let (actual, pred) = (cost - cost_t, cost - s.predicted);
+        let trial: Vec<f64> = x.p.iter().zip(&s.delta).map(|(a, b)| a + b).collect();
+        let cost_t = trial_cost(t, &trial, evals, &mut last_failure);
+        let (actual, pred) = (x.cost - cost_t, x.cost - s.predicted);
         let rho = if pred > 0.0 { actual / pred } else { -1.0 };
         if rho < 0.25 {
             radius = 0.25 * dnorm.min(radius);
@@ -184,11 +179,7 @@ pub(crate) fn solve(
             radius *= 2.0;
         }
         if rho > 1e-4 && actual > 0.0 {
-            p = trial;
-            let (rn, jn) = t.evaluate(&p, Some(c.jacobian), evals)?;
-            r = rn;
-            j = jn.expect("a Jacobian was asked for");
-            cost = 0.5 * r.norm_squared();
+            x = Point::at(t, trial, c, evals)?;
             rejects = 0;
             continue;
         }
@@ -198,19 +189,9 @@ pub(crate) fn solve(
                 "relative offset {offset:.2e}, at or below {:.0e}, and the trial step does not lower the cost: the minimum to the precision of the simulations",
                 c.offset_floor
             );
-            return Ok(end(
-                Status::Converged,
-                reason,
-                p,
-                r,
-                j,
-                cost,
-                iterations,
-                offset,
-            ));
+            return Ok(x.outcome(Status::Converged, reason, iterations, offset));
         }
-        let pnorm = scaled_norm(&p, d);
-        if radius <= c.xtol * (pnorm + c.xtol) || rejects >= 12 {
+        if radius <= c.xtol * (scaled_norm(&x.p, d) + c.xtol) || rejects >= 12 {
             let reason = format!(
                 "no decrease after {rejects} trial steps (trust radius {radius:.2e}, relative offset {offset:.2e}: the cost is no more precise than the simulations){}",
                 last_failure
@@ -218,16 +199,7 @@ pub(crate) fn solve(
                     .map(|e| format!("; last failed trial: {e}"))
                     .unwrap_or_default()
             );
-            return Ok(end(
-                Status::Stalled,
-                reason,
-                p,
-                r,
-                j,
-                cost,
-                iterations,
-                offset,
-            ));
+            return Ok(x.outcome(Status::Stalled, reason, iterations, offset));
         }
     }
 }

@@ -74,8 +74,10 @@ pub enum StartFrom {
     System,
 }
 
-/// The input interpolation calibration uses unless a record or the caller says otherwise.
-pub const DEFAULT_INTERPOLATION: Interpolation = Interpolation::Cubic;
+/// The input interpolation calibration uses unless a record or the caller says otherwise:
+/// the natural cubic spline, which keeps a smooth table motion's velocity change as
+/// exactly as straight lines do and follows its velocity far better in between.
+pub const DEFAULT_INTERPOLATION: Interpolation = Interpolation::Spline;
 
 /// Settings of a fit, with defaults.
 #[derive(Clone, Debug, PartialEq)]
@@ -365,7 +367,9 @@ fn read_start(
 }
 
 /// How far each estimate moves, in standard errors, when every record's input is
-/// interpolated the other way: one Gauss–Newton step from the solution with the other
+/// interpolated the other way (the cubic ENO interpolant for linear and spline inputs,
+/// linear for cubic: the alternatives that differ most at a pulse's corners): one
+/// Gauss–Newton step from the solution with the other
 /// input's residuals (first order in the change of input). A run that fails with the other
 /// input gives the failure instead.
 fn input_sensitivity(
@@ -374,8 +378,8 @@ fn input_sensitivity(
     evals: &mut usize,
 ) -> std::result::Result<report::InputSensitivity, String> {
     let other = |i: Interpolation| match i {
-        Interpolation::Linear => Interpolation::Cubic,
-        _ => Interpolation::Linear,
+        Interpolation::Cubic => Interpolation::Linear,
+        _ => Interpolation::Cubic,
     };
     let flipped: Vec<Problem> = full
         .problems

@@ -12,8 +12,13 @@
 //! Where a corner falls between two samples no interpolant of the samples can place it,
 //! and the error is set by the sampling (see docs/calibration.md for the measured table).
 //!
-//! Both interpolants pass through every sample and are continuous; their slope may jump
-//! at a sample, and those samples (and only those) are the signal's breakpoints, so an
+//! The natural cubic spline is the third choice, for smooth band-limited motions: it keeps
+//! a smooth pulse's velocity change exactly as the linear interpolant does (both integrate
+//! like the trapezoid rule, which is spectrally accurate for a smooth pulse) and follows
+//! its velocity in between far better.
+//!
+//! Every interpolant passes through every sample and is continuous. The samples where one
+//! of its derivatives jumps (and only those) are the signal's breakpoints, so an
 //! integrator steps freely where the samples lie exactly on one line or cubic (a logged
 //! input at rest); a noisy input has a breakpoint at every sample.
 
@@ -31,6 +36,9 @@ pub enum Interpolation {
     /// Harten's cubic ENO interpolant (four samples per interval, chosen so that no piece
     /// spans a corner of the signal).
     Cubic,
+    /// The natural cubic spline (C², zero curvature at the record's ends): for smooth,
+    /// band-limited motions.
+    Spline,
 }
 
 impl Interpolation {
@@ -39,14 +47,16 @@ impl Interpolation {
         match self {
             Interpolation::Linear => "linear",
             Interpolation::Cubic => "cubic",
+            Interpolation::Spline => "spline",
         }
     }
 
-    /// Parses a name ("linear" or "cubic").
+    /// Parses a name ("linear", "cubic" or "spline").
     pub fn from_name(s: &str) -> Option<Self> {
         match s {
             "linear" => Some(Interpolation::Linear),
             "cubic" => Some(Interpolation::Cubic),
+            "spline" => Some(Interpolation::Spline),
             _ => None,
         }
     }
@@ -65,19 +75,22 @@ pub struct Interpolated {
 impl Interpolated {
     /// `record` read through `kind`.
     pub fn new(record: Record, kind: Interpolation) -> Self {
+        let spline = (kind == Interpolation::Spline)
+            .then(|| [0, 1].map(|a| spline_curvatures(&record.time, &record.accel, a)));
         let coefficients: Vec<[[f64; 4]; 2]> = (0..record.len() - 1)
             .map(|k| {
-                let axis = |a: usize| match kind {
-                    Interpolation::Linear => {
+                let axis = |a: usize| match (kind, &spline) {
+                    (Interpolation::Cubic, _) => eno_cubic(&record.time, &record.accel, a, k),
+                    (Interpolation::Spline, Some(m)) => spline_piece(&record, &m[a], a, k),
+                    _ => {
                         let (y0, y1) = (record.accel[k][a], record.accel[k + 1][a]);
                         [y0, (y1 - y0) * record.inv_span[k], 0.0, 0.0]
                     }
-                    Interpolation::Cubic => eno_cubic(&record.time, &record.accel, a, k),
                 };
                 [axis(0), axis(1)]
             })
             .collect();
-        let breakpoints = slope_jumps(&record.time, &coefficients);
+        let breakpoints = derivative_jumps(&record.time, &coefficients);
         Self {
             record,
             kind,
@@ -188,16 +201,74 @@ fn eno_cubic(time: &[f64], accel: &[[f64; 2]], a: usize, k: usize) -> [f64; 4] {
     c
 }
 
-/// The first and last sample, and every sample where the interpolant's slope jumps.
-fn slope_jumps(time: &[f64], coefficients: &[[[f64; 4]; 2]]) -> Vec<f64> {
+/// The natural spline's second derivatives M_k at the samples of axis `a` (M = 0 at the
+/// ends), by the tridiagonal (Thomas) solve of
+/// h_{k−1} M_{k−1} + 2(h_{k−1} + h_k) M_k + h_k M_{k+1} = 6 (Δ_k − Δ_{k−1}), Δ_k the slopes.
+fn spline_curvatures(time: &[f64], accel: &[[f64; 2]], a: usize) -> Vec<f64> {
     let n = time.len();
+    let mut m = vec![0.0; n];
+    if n < 3 {
+        return m;
+    }
+    let h: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
+    let slope = |k: usize| (accel[k + 1][a] - accel[k][a]) / h[k];
+    // forward sweep over the interior unknowns 1..n−1
+    let (mut diag, mut rhs) = (vec![0.0; n], vec![0.0; n]);
+    for k in 1..n - 1 {
+        diag[k] = 2.0 * (h[k - 1] + h[k]);
+        rhs[k] = 6.0 * (slope(k) - slope(k - 1));
+        if k > 1 {
+            let f = h[k - 1] / diag[k - 1];
+            diag[k] -= f * h[k - 1];
+            rhs[k] -= f * rhs[k - 1];
+        }
+    }
+    for k in (1..n - 1).rev() {
+        m[k] = (rhs[k] - if k + 2 < n { h[k] * m[k + 1] } else { 0.0 }) / diag[k];
+    }
+    m
+}
+
+/// The spline on interval k as coefficients in s = t − t_k.
+fn spline_piece(record: &Record, m: &[f64], a: usize, k: usize) -> [f64; 4] {
+    let h = record.time[k + 1] - record.time[k];
+    let (y0, y1) = (record.accel[k][a], record.accel[k + 1][a]);
+    [
+        y0,
+        (y1 - y0) / h - h * (2.0 * m[k] + m[k + 1]) / 6.0,
+        0.5 * m[k],
+        (m[k + 1] - m[k]) / (6.0 * h),
+    ]
+}
+
+/// The first and last sample, and every sample where a derivative of the interpolant
+/// jumps by more than 1e-9 of that derivative's largest value over the record (a spline's
+/// ringing dies away geometrically; an exact line or cubic has no jumps at all).
+fn derivative_jumps(time: &[f64], coefficients: &[[[f64; 4]; 2]]) -> Vec<f64> {
+    let n = time.len();
+    // derivatives 1-3 at the start of a piece, and at the end of the piece before a knot
+    let start = |c: &[f64; 4]| [c[1], 2.0 * c[2], 6.0 * c[3]];
+    let end = |c: &[f64; 4], s: f64| {
+        [
+            c[1] + s * (2.0 * c[2] + s * 3.0 * c[3]),
+            2.0 * c[2] + 6.0 * c[3] * s,
+            6.0 * c[3],
+        ]
+    };
+    let mut scale = [[0.0f64; 3]; 2];
+    for piece in coefficients {
+        for a in 0..2 {
+            for (d, v) in start(&piece[a]).iter().enumerate() {
+                scale[a][d] = scale[a][d].max(v.abs());
+            }
+        }
+    }
     let mut out = vec![time[0]];
     for k in 1..n - 1 {
         let s = time[k] - time[k - 1];
         let jumps = (0..2).any(|a| {
-            let l = &coefficients[k - 1][a];
-            let left = l[1] + s * (2.0 * l[2] + s * 3.0 * l[3]);
-            left != coefficients[k][a][1]
+            let (l, r) = (end(&coefficients[k - 1][a], s), start(&coefficients[k][a]));
+            (0..3).any(|d| (l[d] - r[d]).abs() > 1e-9 * scale[a][d])
         });
         if jumps {
             out.push(time[k]);
@@ -251,7 +322,11 @@ mod tests {
     #[test]
     fn both_interpolants_pass_through_the_samples_and_are_continuous() {
         let r = pulse_record(256.0);
-        for kind in [Interpolation::Linear, Interpolation::Cubic] {
+        for kind in [
+            Interpolation::Linear,
+            Interpolation::Cubic,
+            Interpolation::Spline,
+        ] {
             let s = Interpolated::new(r.clone(), kind);
             for (t, a) in r.time.iter().zip(&r.accel) {
                 let v = s.sample(*t);
@@ -293,14 +368,52 @@ mod tests {
     }
 
     #[test]
-    fn breakpoints_are_only_where_the_slope_jumps() {
+    fn the_spline_is_a_natural_c2_spline() {
+        // non-uniform samples of a smooth signal: interpolates, C² at the knots, natural
+        // ends, and fourth-order accurate
+        let t: Vec<f64> = (0..60)
+            .map(|k| k as f64 * 0.01 + 0.002 * (k % 2) as f64)
+            .collect();
+        let f = |x: f64| (3.0 * x).sin() + 0.5 * x;
+        let a = t.iter().map(|x| [f(*x), 0.0]).collect();
+        let s = Interpolated::new(
+            Record::new("s", t.clone(), a, true).unwrap(),
+            Interpolation::Spline,
+        );
+        for k in 1..t.len() - 1 {
+            let (l, r) = (&s.coefficients[k - 1][0], &s.coefficients[k][0]);
+            let h = t[k] - t[k - 1];
+            let lv = l[0] + h * (l[1] + h * (l[2] + h * l[3]));
+            let ld = l[1] + h * (2.0 * l[2] + h * 3.0 * l[3]);
+            let lc = 2.0 * l[2] + 6.0 * l[3] * h;
+            assert!(
+                (lv - r[0]).abs() < 1e-12
+                    && (ld - r[1]).abs() < 1e-9
+                    && (lc - 2.0 * r[2]).abs() < 1e-6,
+                "knot {k}"
+            );
+        }
+        assert_eq!(s.coefficients[0][0][2], 0.0, "natural start");
+        for i in 100..500 {
+            let x = i as f64 * 0.001;
+            assert!((s.sample(x)[0] - f(x)).abs() < 2e-6, "{x}");
+        }
+    }
+
+    #[test]
+    fn breakpoints_are_only_where_a_derivative_jumps() {
         let r = pulse_record(1000.0);
-        for kind in [Interpolation::Linear, Interpolation::Cubic] {
+        for kind in [
+            Interpolation::Linear,
+            Interpolation::Cubic,
+            Interpolation::Spline,
+        ] {
             let s = Interpolated::new(r.clone(), kind);
             let b = s.breakpoints();
             // the half-sines lie in [0.1, 0.12] and [0.3, 0.32]: nothing else but the ends
-            assert!(b.len() < 60, "{kind:?}: {}", b.len());
-            let pulse = |t: &f64| (0.09..0.13).contains(t) || (0.29..0.33).contains(t);
+            // (and the spline's ringing, which dies away within a few tens of samples)
+            assert!(b.len() < 150, "{kind:?}: {}", b.len());
+            let pulse = |t: &f64| (0.05..0.17).contains(t) || (0.25..0.37).contains(t);
             assert!(
                 b.iter().all(|t| *t == 0.0 || *t == 0.5 || pulse(t)),
                 "{kind:?}"
