@@ -35,7 +35,8 @@ pub struct Args {
     #[arg(long, default_value_t = 3)]
     repeats: usize,
     /// Length (s) of the long synthetic record (N = 2, e_y = 0.122 m, 1 kHz, the
-    /// closed-form pulse; truth slope 0.106, damping scale 1.2); 0 skips it.
+    /// closed-form pulse, fitted through the cubic input; truth slope 0.106, damping scale
+    /// 1.2); 0 skips it.
     #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
     long_duration: f64,
     /// Also measure the basin: five synthetic records (N = 1, 2, 4; 20 and 60 s; 256 Hz and
@@ -157,7 +158,9 @@ fn long_record(a: &Args) -> Result<serde_json::Value> {
         ..SynthSpec::default()
     };
     let rec = free_response(&truth, &spec)?;
-    let problem = Problem::new(rec, System::with_cabinets(2), None, &BTreeMap::new())?;
+    // the pulse's corners fall on the 1 kHz samples: the cubic ENO input keeps its velocity
+    let problem = Problem::new(rec, System::with_cabinets(2), None, &BTreeMap::new())?
+        .with_interpolation(ris_core::record::Interpolation::Cubic);
     let params = parse_fit("slope,damping_scale", 3)?;
     let mut rows = Vec::new();
     for (method, start, continuation) in [
@@ -203,9 +206,10 @@ fn long_record(a: &Args) -> Result<serde_json::Value> {
     Ok(json!({"case": "long record", "methods": rows}))
 }
 
-/// The velocity change kept by each interpolant of a pulse's samples, relative error at
-/// 0.2 s after its start (Simpson's rule, 64 panels per sample): the MODEL-NOTES pulse
-/// (20 ms half-sines, with corners) and smooth (C∞) bumps of 40 and 80 ms.
+/// The velocity each interpolant of a pulse's samples keeps: the error at 0.3 s (after
+/// the pulse, before the half-sine's stop) and its largest magnitude on the way, relative
+/// to the velocity change (Simpson's rule, 64 panels per sample), for the MODEL-NOTES
+/// pulse (20 ms half-sines with corners) and smooth (C∞) bumps of 40 and 80 ms.
 fn interpolation_table() -> Result<serde_json::Value> {
     use ris_core::record::{Interpolated, Interpolation, Record, Signal, TablePulse};
     let pulse = TablePulse::default();
@@ -244,8 +248,9 @@ fn interpolation_table() -> Result<serde_json::Value> {
                 Interpolation::Spline,
             ] {
                 let s = Interpolated::new(rec.clone(), kind);
-                let v = simpson(&|x| s.sample(x)[0], 0.0, 0.3, (0.3 * fs) as usize * 64);
-                row[format!("{}_velocity_error", kind.name())] = json!(v / exact - 1.0);
+                let (end, worst) = velocity_errors(f.as_ref(), &|x| s.sample(x)[0], 0.3, fs);
+                row[format!("{}_velocity_error", kind.name())] = json!(end / exact);
+                row[format!("{}_velocity_history_error", kind.name())] = json!(worst / exact);
             }
             out!(
                 "{}",
@@ -255,6 +260,21 @@ fn interpolation_table() -> Result<serde_json::Value> {
         }
     }
     Ok(json!({"case": "interpolation", "rows": rows}))
+}
+
+/// The error of ∫₀ᵗ g against ∫₀ᵗ f at t = `t1`, and its largest magnitude over [0, t1]
+/// (Simpson's rule, 64 panels per sample interval 1/fs).
+fn velocity_errors(f: &dyn Fn(f64) -> f64, g: &dyn Fn(f64) -> f64, t1: f64, fs: f64) -> (f64, f64) {
+    let n = (t1 * fs) as usize * 64;
+    let h = t1 / n as f64;
+    let (mut err, mut worst) = (0.0f64, 0.0f64);
+    for i in 0..n {
+        let (x0, x1) = (i as f64 * h, (i + 1) as f64 * h);
+        let d = |x: f64| g(x) - f(x);
+        err += h / 6.0 * (d(x0) + 4.0 * d(0.5 * (x0 + x1)) + d(x1));
+        worst = worst.max(err.abs());
+    }
+    (err, worst)
 }
 
 /// ∫ f over [a, b] by Simpson's rule on `n` panels.
