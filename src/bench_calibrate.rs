@@ -206,6 +206,9 @@ fn long_record(a: &Args) -> Result<serde_json::Value> {
     Ok(json!({"case": "long record", "methods": rows}))
 }
 
+/// A named one-axis acceleration history (m/s²).
+type Signal1<'a> = Box<dyn Fn(f64) -> f64 + 'a>;
+
 /// The velocity each interpolant of a pulse's samples keeps: the error at 0.3 s (after
 /// the pulse, before the half-sine's stop) and its largest magnitude on the way, relative
 /// to the velocity change (Simpson's rule, 64 panels per sample), for the MODEL-NOTES
@@ -226,7 +229,7 @@ fn interpolation_table() -> Result<serde_json::Value> {
         let area = simpson(&shape, 0.1, 0.1 + width, 20_000);
         move |t: f64| 0.75 * shape(t) / area
     };
-    let signals: Vec<(&str, Box<dyn Fn(f64) -> f64>)> = vec![
+    let signals: Vec<(&str, Signal1<'_>)> = vec![
         (
             "half-sine pulse (MODEL-NOTES)",
             Box::new(|t| pulse.sample(t)[0]),
