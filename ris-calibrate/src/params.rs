@@ -330,6 +330,27 @@ mod tests {
     }
 
     #[test]
+    fn lip_parameters_need_their_lip_and_map_to_its_stiffness() {
+        let mut sys = System::with_cabinets(1);
+        let slope = parse_fit("lip_slope", 2).unwrap();
+        let hertz = parse_fit("hertz_k", 2).unwrap();
+        assert_eq!(value(&sys, &slope[0]).unwrap(), sys.bowl.lip_slope);
+        let m = chain(&sys, &slope).unwrap();
+        assert_eq!((m[(3, 0)], m.column(0).sum()), (1.0, 1.0));
+        assert_eq!(apply(&sys, &slope, &[60.0]).unwrap().bowl.lip_slope, 60.0);
+        let e = chain(&sys, &hertz).unwrap_err().to_string();
+        assert!(
+            e.contains("hertz_k") && e.contains("lip must be hertz"),
+            "{e}"
+        );
+        sys.bowl.lip = LipKind::Hertz;
+        assert_eq!(value(&sys, &hertz[0]).unwrap(), sys.bowl.hertz_k);
+        assert_eq!(chain(&sys, &hertz).unwrap()[(3, 0)], 1.0);
+        assert_eq!(apply(&sys, &hertz, &[500.0]).unwrap().bowl.hertz_k, 500.0);
+        assert!(value(&sys, &slope[0]).is_err());
+    }
+
+    #[test]
     fn chain_matches_the_damping_it_describes() {
         let sys = System::with_cabinets(2);
         for fit in ["damping_scale", "damping_law", "damping_plank"] {
