@@ -245,11 +245,7 @@ fn interpolation_table() -> Result<serde_json::Value> {
             let samples = t.iter().map(|x| [f(*x), 0.0]).collect();
             let rec = Record::new("pulse", t, samples, true)?;
             let mut row = json!({"signal": name, "fs_hz": fs});
-            for kind in [
-                Interpolation::Linear,
-                Interpolation::Cubic,
-                Interpolation::Spline,
-            ] {
+            for kind in Interpolation::ALL {
                 let s = Interpolated::new(rec.clone(), kind);
                 let (end, worst) = velocity_errors(f.as_ref(), &|x| s.sample(x)[0], 0.3, fs);
                 row[format!("{}_velocity_error", kind.name())] = json!(end / exact);

@@ -567,7 +567,7 @@ fn the_intervals_cover_the_truth_of_a_smooth_pulse_through_the_cubic_input() {
             .unwrap()
             .with_interpolation(interpolation);
         assert_eq!(
-            problem.interpolation == Interpolation::Spline,
+            problem.interpolation() == Interpolation::Spline,
             interpolation == ris_calibrate::DEFAULT_INTERPOLATION
         );
         let params = parse_fit("slope,damping_scale", 2).unwrap();

@@ -15,7 +15,7 @@ use ris_core::integrate::{
     DenseOutput, Dopri5, Dopri5Settings, Integrator, Observer, OdeProblem, Tolerances,
 };
 use ris_core::model::{ModelChoice, ModelVisitor, kink_functions, with_model};
-use ris_core::record::{Excitation, GroundMotion, Interpolated, Interpolation, Record};
+use ris_core::record::{Excitation, GroundMotion, Interpolated, Record};
 use ris_core::{Model, System};
 use std::cell::RefCell;
 use std::ops::ControlFlow;
@@ -262,29 +262,6 @@ pub fn respond(
     let interpolation = rec
         .input_interpolation
         .unwrap_or(crate::fit::DEFAULT_INTERPOLATION);
-    respond_through(
-        base,
-        rec,
-        interpolation,
-        params,
-        values,
-        window,
-        with_sens,
-        tol,
-    )
-}
-
-/// [`respond`] with the input interpolated by `interpolation`.
-pub fn respond_through(
-    base: &System,
-    rec: &FreeResponseRecord,
-    interpolation: Interpolation,
-    params: &[Param],
-    values: &[f64],
-    window: (usize, usize),
-    with_sens: bool,
-    tol: &Tolerances,
-) -> Result<Response> {
     let input = Interpolated::new(rec.input.clone(), interpolation);
     respond_input(base, rec, &input, params, values, window, with_sens, tol)
 }

@@ -85,7 +85,7 @@ impl Target<'_> {
         Ok((r, j))
     }
 
-    /// ½‖r(p)‖², or None where the model is invalid or the run fails (with the reason).
+    /// ½‖r(p)‖², or the reason why not (the model is invalid there or the run fails).
     pub fn cost(&self, p: &[f64], evals: &mut usize) -> std::result::Result<f64, String> {
         match self.evaluate(p, None, evals) {
             Ok((r, _)) => Ok(0.5 * r.norm_squared()),

@@ -29,7 +29,7 @@ pub use report::{Report, StageReport};
 use crate::error::{Error, Result};
 use crate::params::{Kind, Param, value};
 use crate::record::{Channel, FreeResponseRecord, estimate_noise};
-use crate::residuals::respond_through;
+use crate::residuals::respond_input;
 use evaluate::{Target, scale_of};
 use ris_core::System;
 use ris_core::integrate::Tolerances;
@@ -135,11 +135,9 @@ pub struct Problem {
     pub noise: BTreeMap<Channel, f64>,
     /// Sample range [first, last) in the fit.
     pub window: (usize, usize),
-    /// How the record's input samples are joined (the record's declaration, else
-    /// [`DEFAULT_INTERPOLATION`]); set it with [`Problem::with_interpolation`].
-    pub interpolation: Interpolation,
-    /// The record's input through `interpolation`, built once for every run of the fit
-    /// (from the record's input as it was when the problem was made).
+    /// The record's input, joined as the record declares (else [`DEFAULT_INTERPOLATION`];
+    /// set it with [`Problem::with_interpolation`]), built once for every run of the fit
+    /// from the record's input as it was when the problem was made.
     input: Arc<Interpolated>,
 }
 
@@ -200,15 +198,18 @@ impl Problem {
             system,
             noise,
             window: (i0, i1),
-            interpolation,
             input,
         })
     }
 
+    /// How the record's input samples are joined.
+    pub fn interpolation(&self) -> Interpolation {
+        self.input.interpolation()
+    }
+
     /// The same problem with its input interpolated by `interpolation`.
     pub fn with_interpolation(mut self, interpolation: Interpolation) -> Self {
-        if interpolation != self.interpolation {
-            self.interpolation = interpolation;
+        if interpolation != self.interpolation() {
             self.input = Arc::new(Interpolated::new(self.record.input.clone(), interpolation));
         }
         self
@@ -326,7 +327,7 @@ pub fn fit(problems: &[Problem], params: &[Param], settings: &FitSettings) -> Re
     let sensitivity = settings
         .input_sensitivity
         .then(|| input_sensitivity(&full, &outcome, &mut evals));
-    report::build(report::Parts {
+    Ok(report::build(report::Parts {
         target: &full,
         outcome,
         start: start_values,
@@ -334,7 +335,7 @@ pub fn fit(problems: &[Problem], params: &[Param], settings: &FitSettings) -> Re
         input_sensitivity: sensitivity,
         evaluations: evals,
         jacobian: settings.jacobian,
-    })
+    }))
 }
 
 /// The start read from the record: the slope from its half periods, then the damping
@@ -384,7 +385,7 @@ fn input_sensitivity(
     let flipped: Vec<Problem> = full
         .problems
         .iter()
-        .map(|p| p.clone().with_interpolation(other(p.interpolation)))
+        .map(|p| p.clone().with_interpolation(other(p.interpolation())))
         .collect();
     let alt = Target {
         problems: &flipped,
@@ -394,8 +395,8 @@ fn input_sensitivity(
         .evaluate(&outcome.p, None, evals)
         .map_err(|e| e.to_string())?;
     let shift = covariance::gauss_newton_step(&outcome.j, &r_alt);
-    let first = flipped[0].interpolation;
-    let same = flipped.iter().all(|p| p.interpolation == first);
+    let first = flipped[0].interpolation();
+    let same = flipped.iter().all(|p| p.interpolation() == first);
     Ok(report::InputSensitivity {
         description: if same {
             first.name().to_string()
@@ -420,15 +421,8 @@ pub fn fitted_channels(
     problems
         .iter()
         .map(|pr| {
-            let r = respond_through(
-                &pr.system,
-                &pr.record,
-                pr.interpolation,
-                params,
-                &p,
-                pr.window,
-                false,
-                tol,
+            let r = respond_input(
+                &pr.system, &pr.record, &pr.input, params, &p, pr.window, false, tol,
             )?;
             Ok(r.values)
         })

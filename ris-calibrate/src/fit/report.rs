@@ -5,7 +5,6 @@ use super::covariance::covariance;
 use super::evaluate::{Target, scale_of};
 use super::gauss_newton::Outcome;
 use super::{JacobianSource, Status};
-use crate::error::Result;
 use ris_core::record::Interpolation;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -166,12 +165,16 @@ fn input_warnings(r: &mut Report, t: &Target, sens: &InputSensitivity) {
 }
 
 /// Builds the report.
-pub(crate) fn build(parts: Parts) -> Result<Report> {
+pub(crate) fn build(parts: Parts) -> Report {
     let Parts {
         target: t,
         outcome: o,
-        ..
-    } = &parts;
+        start,
+        stages,
+        input_sensitivity,
+        evaluations,
+        jacobian,
+    } = parts;
     let params = t.params;
     let (m, np) = (o.r.len(), params.len());
     let s2 = 2.0 * o.cost / (m.saturating_sub(np)).max(1) as f64;
@@ -185,20 +188,20 @@ pub(crate) fn build(parts: Parts) -> Result<Report> {
         noise: BTreeMap::new(),
         at_bound: Vec::new(),
         start: BTreeMap::new(),
-        stages: parts.stages.clone(),
+        stages,
         iterations: o.iterations,
-        evaluations: parts.evaluations,
+        evaluations,
         status: o.status,
         reason: o.reason.clone(),
         relative_offset: o.offset,
         cost: o.cost,
         residuals: m,
         chi2_reduced: s2,
-        jacobian: parts.jacobian,
+        jacobian,
         input_interpolation: t
             .problems
             .iter()
-            .map(|p| (p.record.name.clone(), p.interpolation))
+            .map(|p| (p.record.name.clone(), p.interpolation()))
             .collect(),
         input_sensitivity: BTreeMap::new(),
         warnings: Vec::new(),
@@ -207,7 +210,7 @@ pub(crate) fn build(parts: Parts) -> Result<Report> {
         let (v, se) = (o.p[k], cov[(k, k)].sqrt());
         r.fitted.insert(q.name.clone(), v);
         r.stderr.insert(q.name.clone(), se);
-        r.start.insert(q.name.clone(), parts.start[k]);
+        r.start.insert(q.name.clone(), start[k]);
         // the interval within the bounds the fit honoured
         r.ci95.insert(
             q.name.clone(),
@@ -228,7 +231,7 @@ pub(crate) fn build(parts: Parts) -> Result<Report> {
             ));
         }
     }
-    let fits = channel_fit(t, o);
+    let fits = channel_fit(t, &o);
     for (rec, chans) in &fits {
         r.rms.insert(
             rec.clone(),
@@ -240,14 +243,14 @@ pub(crate) fn build(parts: Parts) -> Result<Report> {
         );
     }
     r.warnings.extend(misfit_warning(s2, &fits));
-    match &parts.input_sensitivity {
+    match &input_sensitivity {
         Some(Ok(sens)) => input_warnings(&mut r, t, sens),
         Some(Err(e)) => r.warnings.push(format!(
             "input: the run with the other input interpolation failed ({e}); no input_sensitivity"
         )),
         None => {}
     }
-    Ok(r)
+    r
 }
 
 #[cfg(test)]

@@ -10,9 +10,9 @@
 //! (between successive extrema of the displacement along its principal direction, at
 //! their mean amplitude) gives one slope by inverting T_{1/2} with the system's own R and
 //! r_o; the estimate is the median over the first five half cycles (later the motion
-//! shares its energy with rotation and no longer swings like one platform). Damping shortens the half cycles a little (the amplitude
-//! falls within each): the estimate lands within a few per cent, well inside the basin of
-//! a fit of the first cycles.
+//! shares its energy with rotation and no longer swings like one platform). Damping
+//! shortens the half cycles a little (the amplitude falls within each): the estimate lands
+//! within a few per cent, well inside the basin of a fit of the first cycles.
 
 use super::Problem;
 use super::evaluate::Target;

@@ -42,6 +42,13 @@ pub enum Interpolation {
 }
 
 impl Interpolation {
+    /// Every interpolant.
+    pub const ALL: [Interpolation; 3] = [
+        Interpolation::Linear,
+        Interpolation::Cubic,
+        Interpolation::Spline,
+    ];
+
     /// The name used in files and on the command line.
     pub fn name(&self) -> &'static str {
         match self {
@@ -75,17 +82,22 @@ pub struct Interpolated {
 impl Interpolated {
     /// `record` read through `kind`.
     pub fn new(record: Record, kind: Interpolation) -> Self {
-        let spline = (kind == Interpolation::Spline)
-            .then(|| [0, 1].map(|a| spline_curvatures(&record.time, &record.accel, a)));
+        // the spline's second derivatives per axis (a global solve; the others are local)
+        let curvatures: [Vec<f64>; 2] = match kind {
+            Interpolation::Spline => {
+                [0, 1].map(|a| spline_curvatures(&record.time, &record.accel, a))
+            }
+            _ => Default::default(),
+        };
         let coefficients: Vec<[[f64; 4]; 2]> = (0..record.len() - 1)
             .map(|k| {
-                let axis = |a: usize| match (kind, &spline) {
-                    (Interpolation::Cubic, _) => eno_cubic(&record.time, &record.accel, a, k),
-                    (Interpolation::Spline, Some(m)) => spline_piece(&record, &m[a], a, k),
-                    _ => {
+                let axis = |a: usize| match kind {
+                    Interpolation::Linear => {
                         let (y0, y1) = (record.accel[k][a], record.accel[k + 1][a]);
                         [y0, (y1 - y0) * record.inv_span[k], 0.0, 0.0]
                     }
+                    Interpolation::Cubic => eno_cubic(&record.time, &record.accel, a, k),
+                    Interpolation::Spline => spline_piece(&record, &curvatures[a], a, k),
                 };
                 [axis(0), axis(1)]
             })
@@ -155,19 +167,39 @@ fn eno_stencil(time: &[f64], accel: &[[f64; 2]], a: usize, k: usize) -> usize {
     lo
 }
 
-/// The divided difference of samples lo..=hi (at most four) of axis `a`.
-fn divided_difference(time: &[f64], accel: &[[f64; 2]], a: usize, lo: usize, hi: usize) -> f64 {
-    let len = hi - lo + 1;
-    let mut d = [0.0; 4];
-    for (i, v) in d.iter_mut().take(len).enumerate() {
-        *v = accel[lo + i][a];
-    }
-    for order in 1..len {
-        for i in (order..len).rev() {
-            d[i] = (d[i] - d[i - 1]) / (time[lo + i] - time[lo + i - order]);
+/// The Newton divided-difference table of the first `n` (at most four) nodes `x` and
+/// values `y`, in place: y[i] becomes f[x_0, …, x_i].
+fn newton_table(x: &[f64; 4], y: &mut [f64; 4], n: usize) {
+    for order in 1..n {
+        for i in (order..n).rev() {
+            y[i] = (y[i] - y[i - 1]) / (x[i] - x[i - order]);
         }
     }
-    d[len - 1]
+}
+
+/// The nodes t_{lo+j} − origin and values of axis `a` of the `n` samples from `lo`.
+fn nodes(
+    time: &[f64],
+    accel: &[[f64; 2]],
+    a: usize,
+    lo: usize,
+    n: usize,
+    origin: f64,
+) -> ([f64; 4], [f64; 4]) {
+    let (mut x, mut y) = ([0.0; 4], [0.0; 4]);
+    for j in 0..n {
+        x[j] = time[lo + j] - origin;
+        y[j] = accel[lo + j][a];
+    }
+    (x, y)
+}
+
+/// The divided difference of samples lo..=hi (at most four) of axis `a`.
+fn divided_difference(time: &[f64], accel: &[[f64; 2]], a: usize, lo: usize, hi: usize) -> f64 {
+    let n = hi - lo + 1;
+    let (x, mut d) = nodes(time, accel, a, lo, n, 0.0);
+    newton_table(&x, &mut d, n);
+    d[n - 1]
 }
 
 /// The cubic through the ENO stencil of interval k, as coefficients in s = t − t_k.
@@ -175,16 +207,8 @@ fn eno_cubic(time: &[f64], accel: &[[f64; 2]], a: usize, k: usize) -> [f64; 4] {
     let n = time.len().min(4);
     let lo = eno_stencil(time, accel, a, k);
     // Newton form on nodes x_j = t_{lo+j} − t_k, expanded into powers of s
-    let (mut x, mut d) = ([0.0; 4], [0.0; 4]);
-    for j in 0..n {
-        x[j] = time[lo + j] - time[k];
-        d[j] = accel[lo + j][a];
-    }
-    for order in 1..n {
-        for i in (order..n).rev() {
-            d[i] = (d[i] - d[i - 1]) / (x[i] - x[i - order]);
-        }
-    }
+    let (x, mut d) = nodes(time, accel, a, lo, n, time[k]);
+    newton_table(&x, &mut d, n);
     // p(s) = d0 + (s − x0)(d1 + (s − x1)(d2 + (s − x2) d3)), by Horner on polynomials
     let mut c = [0.0; 4];
     c[0] = d[n - 1];
@@ -320,13 +344,9 @@ mod tests {
     }
 
     #[test]
-    fn both_interpolants_pass_through_the_samples_and_are_continuous() {
+    fn every_interpolant_passes_through_the_samples_and_is_continuous() {
         let r = pulse_record(256.0);
-        for kind in [
-            Interpolation::Linear,
-            Interpolation::Cubic,
-            Interpolation::Spline,
-        ] {
+        for kind in Interpolation::ALL {
             let s = Interpolated::new(r.clone(), kind);
             for (t, a) in r.time.iter().zip(&r.accel) {
                 let v = s.sample(*t);
@@ -403,11 +423,7 @@ mod tests {
     #[test]
     fn breakpoints_are_only_where_a_derivative_jumps() {
         let r = pulse_record(1000.0);
-        for kind in [
-            Interpolation::Linear,
-            Interpolation::Cubic,
-            Interpolation::Spline,
-        ] {
+        for kind in Interpolation::ALL {
             let s = Interpolated::new(r.clone(), kind);
             let b = s.breakpoints();
             // the half-sines lie in [0.1, 0.12] and [0.3, 0.32]: nothing else but the ends
