@@ -6,25 +6,14 @@
 /// panicking; `main` then exits quietly.
 macro_rules! out {
     ($($t:tt)*) => {
-        $crate::output::print_line(format_args!($($t)*))?
+        $crate::cli::output::print_line(format_args!($($t)*))?
     };
 }
 
-mod args;
-mod bench;
-mod bench_calibrate;
-mod bench_ida;
-mod bench_solvers;
-mod calibrate;
-mod ida;
-mod output;
-mod rhs;
-mod simulate;
-mod spectrum;
-mod synth;
-mod system;
+mod cli;
 
 use clap::{Parser, Subcommand};
+use cli::{bench, calibrate, ida, output, rhs, simulate, spectrum, synth, system};
 
 /// Rolling isolation system (RIS) arrays: simulate, cross-check, and describe systems.
 ///

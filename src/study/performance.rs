@@ -63,7 +63,7 @@ pub fn limits(results: &[PointResult], scales: &[f64]) -> Vec<Limit> {
             let mut incomplete = false;
             for s in &grid {
                 match at(*s) {
-                    Some(r) if r.status == "ok" => {
+                    Some(r) if r.status.is_ok() => {
                         if r.impact {
                             first_impact_scale = Some(r.scale);
                             break;
@@ -78,7 +78,7 @@ pub fn limits(results: &[PointResult], scales: &[f64]) -> Vec<Limit> {
             }
             let non_monotonic = first_impact_scale.is_some_and(|f| {
                 g.iter()
-                    .any(|r| r.status == "ok" && !r.impact && q(r.scale) > q(f))
+                    .any(|r| r.status.is_ok() && !r.impact && q(r.scale) > q(f))
             });
             Limit {
                 record: g[0].record.clone(),
@@ -221,7 +221,7 @@ pub fn summary_csv(s: &[Summary]) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::super::{PointResult, ResponseType};
+    use super::super::{PointResult, ResponseType, RunStatus};
     use super::*;
 
     fn r(rec: &str, scale: f64, impact: bool) -> PointResult {
@@ -243,7 +243,7 @@ mod tests {
             rhs_evals: 1,
             kink_events: 0,
             wall_s: 0.0,
-            status: "ok".into(),
+            status: RunStatus::Ok,
         }
     }
 
@@ -270,7 +270,7 @@ mod tests {
         let l = limits(&res, &grid)[0].clone();
         assert_eq!((l.limit_scale, l.incomplete), (0.65, true));
         let mut res = vec![r("c", 0.6, false), r("c", 0.65, false), r("c", 0.7, true)];
-        res[1].status = "failed: step size underflow".into();
+        res[1].status = RunStatus::Failed("step size underflow".into());
         let l = limits(&res, &grid)[0].clone();
         assert_eq!((l.limit_scale, l.incomplete), (0.6, true));
         assert_eq!(l.first_impact_scale, None);

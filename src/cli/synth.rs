@@ -1,8 +1,9 @@
 //! `ris synth`: make the inputs ris ships (and more like them).
 
 use anyhow::{Context, Result};
+use ris::study::levels::set_level;
 use ris_core::integrate::Tolerances;
-use ris_core::synth::{SynthSettings, TargetSpectrum, calibrate, simqke, surrogate_csv};
+use ris_core::synth::{SynthSettings, TargetSpectrum, simqke, surrogate_csv};
 use ris_core::{SimOptions, System};
 use serde_json::json;
 use std::path::PathBuf;
@@ -23,7 +24,7 @@ pub enum Command {
 #[derive(clap::Args, Debug)]
 pub struct FreeArgs {
     #[command(flatten)]
-    system: crate::args::SystemArgs,
+    system: super::args::SystemArgs,
     /// Sampling rate (Hz).
     #[arg(long, default_value_t = 256.0, allow_negative_numbers = true)]
     fs: f64,
@@ -111,7 +112,7 @@ fn free_response(a: FreeArgs) -> Result<()> {
         pulse_velocity_m_s: a.pulse_velocity,
         seed: a.seed,
     };
-    let rec = free_response(&sys, &spec).map_err(crate::calibrate::with_flags)?;
+    let rec = free_response(&sys, &spec).map_err(super::calibrate::with_flags)?;
     let args: Vec<String> = std::env::args().skip(1).collect();
     let command = format!("ris {}", args.join(" "));
     let comments = vec![
@@ -175,7 +176,7 @@ fn floor(a: FloorArgs) -> Result<()> {
     };
     let mut opts = SimOptions::new(a.duration);
     opts.tol = Tolerances::new(1e-8, 1e-11);
-    let (rec, cal) = calibrate(
+    let (rec, cal) = set_level(
         &unit.record,
         &sys,
         a.calibrate_cabinets,

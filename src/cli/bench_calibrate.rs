@@ -14,8 +14,8 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
-const N1: &str = include_str!("../data/free_response_N1.csv");
-const N2: &str = include_str!("../data/free_response_N2.csv");
+const N1: &str = include_str!("../../data/free_response_N1.csv");
+const N2: &str = include_str!("../../data/free_response_N2.csv");
 
 /// Fits slope and damping_scale to each record alone and to all jointly, with the Jacobian
 /// from forward sensitivities and from central differences, interleaved, best of

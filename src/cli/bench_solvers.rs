@@ -244,7 +244,7 @@ pub fn run(a: Args) -> Result<()> {
     std::fs::write(a.out.join("work_precision.csv"), &csv)?;
     // plots: one figure per N, one panel per s_o
     for &n in &cabinets {
-        let panels: Vec<(String, ris_core::plot::Curves)> = sos
+        let panels: Vec<(String, ris::plot::Curves)> = sos
             .iter()
             .map(|so| {
                 let series = curves
@@ -257,13 +257,10 @@ pub fn run(a: Args) -> Result<()> {
                 (format!("N = {n}, s_o = {so:e}"), series)
             })
             .collect();
-        ris_core::plot::work_precision_figure(
-            &a.out.join(format!("work_precision_N{n}.svg")),
-            &panels,
-        )?;
+        ris::plot::work_precision_figure(&a.out.join(format!("work_precision_N{n}.svg")), &panels)?;
     }
     if !step_histories.is_empty() {
-        ris_core::plot::step_size_figure(
+        ris::plot::step_size_figure(
             &a.out.join("step_sizes_N2_so1e4.svg"),
             &step_histories,
             (4.5, 7.5),

@@ -3,15 +3,59 @@
 //! diagrams.
 
 use crate::error::{Error, Result};
-use crate::ida::performance::{Limit, Summary};
-use crate::ida::{PointResult, ResponseType};
+use crate::study::performance::{Limit, Summary};
+use crate::study::{PointResult, ResponseType};
 use plotters::prelude::*;
 use std::path::Path;
 
 fn perr<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> Error + '_ {
-    move |e| Error::Io {
+    move |e| Error::Plot {
         path: path.to_path_buf(),
-        reason: std::io::Error::other(e.to_string()),
+        message: e.to_string(),
+    }
+}
+
+/// The peak response an IDA figure plots against the ground-motion scaling.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Quantity {
+    /// The peak total acceleration a_max (g).
+    AMax,
+    /// The peak bearing displacement d_max (m).
+    DMax,
+    /// The peak rotation θ_max (plotted in degrees).
+    ThetaMax,
+}
+
+impl Quantity {
+    /// Every quantity, in the order the figures are written.
+    pub const ALL: [Quantity; 3] = [Quantity::AMax, Quantity::DMax, Quantity::ThetaMax];
+
+    /// The value plotted for one run.
+    fn value(self, r: &PointResult) -> f64 {
+        match self {
+            Quantity::AMax => r.a_max_g,
+            Quantity::DMax => r.d_max_m,
+            Quantity::ThetaMax => r.theta_max_rad.to_degrees(),
+        }
+    }
+
+    /// The axis label.
+    fn label(self) -> &'static str {
+        match self {
+            Quantity::AMax => "peak total acceleration a_max (g)",
+            Quantity::DMax => "peak bearing displacement d_max (m)",
+            Quantity::ThetaMax => "peak rotation θ_max (deg)",
+        }
+    }
+
+    /// The figure's file stem: `ida_a_max`, `ida_d_max` or `ida_theta_max`.
+    pub fn file_stem(self) -> &'static str {
+        match self {
+            Quantity::AMax => "ida_a_max",
+            Quantity::DMax => "ida_d_max",
+            Quantity::ThetaMax => "ida_theta_max",
+        }
     }
 }
 
@@ -46,20 +90,17 @@ fn distinct(mut v: Vec<f64>) -> Vec<f64> {
 
 /// One IDA figure: a panel per e_y; GM scaling against `quantity`; one line per N; markers
 /// by response type (I open, II grey, III black), as in the paper's Figs. 12-14.
-pub fn ida_figure(path: &Path, results: &[PointResult], angle: f64, quantity: &str) -> Result<()> {
-    let value = |r: &PointResult| match quantity {
-        "a_max_g" => r.a_max_g,
-        "d_max_m" => r.d_max_m,
-        _ => r.theta_max_rad.to_degrees(),
-    };
-    let xlabel = match quantity {
-        "a_max_g" => "peak total acceleration a_max (g)",
-        "d_max_m" => "peak bearing displacement d_max (m)",
-        _ => "peak rotation θ_max (deg)",
-    };
+pub fn ida_figure(
+    path: &Path,
+    results: &[PointResult],
+    angle: f64,
+    quantity: Quantity,
+) -> Result<()> {
+    let value = |r: &PointResult| quantity.value(r);
+    let xlabel = quantity.label();
     let rs: Vec<&PointResult> = results
         .iter()
-        .filter(|r| (r.angle_deg - angle).abs() < 1e-9 && r.status == "ok")
+        .filter(|r| (r.angle_deg - angle).abs() < 1e-9 && r.status.is_ok())
         .collect();
     if rs.is_empty() {
         return Ok(());
@@ -254,24 +295,10 @@ pub fn ida_plots(
     let angles = distinct(results.iter().map(|r| r.angle_deg).collect());
     for a in angles {
         let tag = format!("{a:.0}deg");
-        ida_figure(
-            &dir.join(format!("ida_a_max_{tag}.svg")),
-            results,
-            a,
-            "a_max_g",
-        )?;
-        ida_figure(
-            &dir.join(format!("ida_d_max_{tag}.svg")),
-            results,
-            a,
-            "d_max_m",
-        )?;
-        ida_figure(
-            &dir.join(format!("ida_theta_max_{tag}.svg")),
-            results,
-            a,
-            "theta_max",
-        )?;
+        for q in Quantity::ALL {
+            let path = dir.join(format!("{}_{tag}.svg", q.file_stem()));
+            ida_figure(&path, results, a, q)?;
+        }
         performance_figure(&dir.join(format!("performance_{tag}.svg")), sum, a)?;
     }
     Ok(())

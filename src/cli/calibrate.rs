@@ -1,6 +1,6 @@
 //! `ris calibrate`: fit bowl and damping parameters to free-response records.
 
-use crate::args::BaseSystemArgs;
+use super::args::BaseSystemArgs;
 use anyhow::{Context, Result};
 use ris_calibrate::params::{apply_bounds, parse_fit};
 use ris_calibrate::{
@@ -254,7 +254,7 @@ fn run_inner(a: Args) -> Result<()> {
                 ));
             }
         }
-        ris_core::plot::fit_figure(path, &panels)?;
+        ris::plot::fit_figure(path, &panels)?;
     }
     let mut out = serde_json::to_value(&report)?;
     out["wall_s"] = json!(start.elapsed().as_secs_f64());

@@ -1,6 +1,6 @@
 //! `ris bench`: measured work and time, printed as one JSON line.
 
-use crate::args::SystemArgs;
+use super::args::SystemArgs;
 use anyhow::Result;
 use ris_core::Model;
 use ris_core::model::{
@@ -18,11 +18,11 @@ pub enum Command {
     Rhs(RhsArgs),
     /// The paper's IDA grid timed on all cores, with per-N cost, where the time goes,
     /// accuracy against a tight reference and the growth with record length.
-    Ida(crate::bench_ida::Args),
+    Ida(super::bench_ida::Args),
     /// Work-precision study of the integrators (methods × kink handling × tolerances × s_o × N).
-    Solvers(crate::bench_solvers::Args),
+    Solvers(super::bench_solvers::Args),
     /// Calibration with sensitivity Jacobians against finite differences on the data/ records.
-    Calibrate(crate::bench_calibrate::Args),
+    Calibrate(super::bench_calibrate::Args),
 }
 
 /// Time the compiled and generic right-hand sides and Jacobians on the same states.
@@ -60,9 +60,9 @@ pub struct RhsArgs {
 pub fn run(c: Command) -> Result<()> {
     match c {
         Command::Rhs(a) => rhs(a),
-        Command::Ida(a) => crate::bench_ida::run(a),
-        Command::Solvers(a) => crate::bench_solvers::run(a),
-        Command::Calibrate(a) => crate::bench_calibrate::run(a),
+        Command::Ida(a) => super::bench_ida::run(a),
+        Command::Solvers(a) => super::bench_solvers::run(a),
+        Command::Calibrate(a) => super::bench_calibrate::run(a),
     }
 }
 

@@ -1,7 +1,7 @@
 //! `ris simulate`: one run through a record or the free-response pulse.
 
-use crate::args::{SystemArgs, parse_vector};
-use crate::output::AtomicFile;
+use super::args::{SystemArgs, parse_vector};
+use super::output::AtomicFile;
 use anyhow::{Context, Result, bail};
 use ris_core::integrate::NoObserver;
 use ris_core::model::{ModelChoice, ModelVisitor, with_model};
@@ -55,10 +55,10 @@ pub struct Args {
     #[arg(long, default_value = "dopri5")]
     method: Method,
     /// Locate the bowl's kinks (where η'' jumps) and end steps on them: on or off.
-    #[arg(long, value_name = "on|off", default_value = "on", value_parser = ["on", "off"])]
-    kinks: String,
+    #[arg(long, value_enum, default_value_t = super::args::Switch::On)]
+    kinks: super::args::Switch,
     #[command(flatten)]
-    tol: crate::args::ToleranceArgs,
+    tol: super::args::ToleranceArgs,
     /// How peak accelerations are sampled: dense (from the interpolant's derivative; cheap) or model (the rhs at each sample).
     #[arg(long, default_value = "dense")]
     peaks: ris_core::response::PeakSampling,
@@ -172,7 +172,7 @@ impl<S: Signal> ModelVisitor for Run<'_, S> {
         opts.method = a.method;
         opts.tol = a.tol.tolerances()?;
         opts.peak_interval = a.peak_dt;
-        opts.kinks = a.kinks == "on";
+        opts.kinks = a.kinks.on();
         opts.peak_sampling = a.peaks;
         opts.max_steps = a.max_steps;
         if let Some(s) = &a.initial_state {
@@ -228,7 +228,7 @@ impl<S: Signal> ModelVisitor for Run<'_, S> {
             "factorisations": result.stats.factorisations,
             "kink_events": result.stats.kink_events,
             "method_switches": result.stats.method_switches,
-            "kinks": a.kinks == "on",
+            "kinks": a.kinks.on(),
             "rtol": a.tol.rtol,
             "atol": a.tol.atol,
             "peak_sampling": format!(

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use rayon::prelude::*;
-use ris_core::ida::{Grid, Point, record_label, run_point};
+use ris::study::{Grid, Point, record_label, run_point};
 use ris_core::integrate::{NoObserver, Tolerances};
 use ris_core::model::{Forced, ModelChoice, ModelVisitor, with_model};
 use ris_core::record::{Excitation, Record, Signal, builtin};
@@ -126,7 +126,7 @@ pub fn run(a: Args) -> Result<()> {
     let results: Vec<_> = points
         .par_iter()
         .map(|p| run_point(&base, ModelChoice::Auto, &rec, &label, p, &opts))
-        .collect::<ris_core::Result<Vec<_>>>()?;
+        .collect::<ris::Result<Vec<_>>>()?;
     let wall = start.elapsed().as_secs_f64();
     let mut per_n = Vec::new();
     for n in &grid.cabinets {
@@ -144,7 +144,7 @@ pub fn run(a: Args) -> Result<()> {
         "method": a.method.full_name(),
         "rtol": a.rtol,
         "impacts": results.iter().filter(|r| r.impact).count(),
-        "failed": results.iter().filter(|r| r.status != "ok").count(),
+        "failed": results.iter().filter(|r| !r.status.is_ok()).count(),
         "per_cabinets": per_n,
     });
     if !a.quick {
@@ -210,7 +210,7 @@ pub fn run(a: Args) -> Result<()> {
         let refs: Vec<_> = sample
             .par_iter()
             .map(|p| run_point(&base, ModelChoice::Auto, &rec, &label, p, &ref_opts))
-            .collect::<ris_core::Result<Vec<_>>>()?;
+            .collect::<ris::Result<Vec<_>>>()?;
         let (mut ea, mut ed, mut et) = (0.0f64, 0.0f64, 0.0f64);
         for r in refs.iter().filter(|r| !r.impact) {
             let s = results

@@ -1,6 +1,6 @@
 //! `ris system`: print a complete, commented TOML description.
 
-use crate::args::SystemArgs;
+use super::args::SystemArgs;
 use anyhow::Result;
 
 /// Print a complete TOML system file with a comment on every field (SI units).

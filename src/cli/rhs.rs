@@ -1,6 +1,6 @@
 //! `ris rhs`: one evaluation of ẋ = f(x, ü_g), for cross-checking other implementations.
 
-use crate::args::{SystemArgs, parse_pair, parse_vector};
+use super::args::{SystemArgs, parse_pair, parse_vector};
 use anyhow::{Result, bail};
 use ris_core::Model;
 use ris_core::model::{ModelChoice, ModelVisitor, with_model};

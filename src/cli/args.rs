@@ -40,6 +40,31 @@ impl ToleranceArgs {
     }
 }
 
+/// A feature turned on or off on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Switch {
+    /// Turned on.
+    On,
+    /// Turned off.
+    Off,
+}
+
+impl Switch {
+    /// Whether it is on.
+    pub fn on(self) -> bool {
+        self == Switch::On
+    }
+}
+
+/// The lip model beyond r_o, as the command line names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LipArg {
+    /// The paper's linear lip (slope s_o).
+    Linear,
+    /// A Hertzian contact with the lip.
+    Hertz,
+}
+
 /// The system without its configuration: a TOML file (optional) and overrides of the bowl
 /// and damping (for studies that vary N and the eccentricity themselves).
 #[derive(clap::Args, Debug, Clone)]
@@ -54,8 +79,8 @@ pub struct BaseSystemArgs {
     #[arg(long, value_name = "V", allow_negative_numbers = true)]
     pub so: Option<f64>,
     /// Lip model beyond r_o: linear (the paper's) or hertz.
-    #[arg(long, value_name = "KIND", value_parser = ["linear", "hertz"])]
-    pub lip: Option<String>,
+    #[arg(long, value_name = "KIND", value_enum)]
+    pub lip: Option<LipArg>,
     /// Factor on the damping coefficients (default 1; 0 removes damping).
     #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub damping_scale: Option<f64>,
@@ -74,11 +99,10 @@ impl BaseSystemArgs {
         if let Some(v) = self.so {
             sys.bowl.lip_slope = v;
         }
-        if let Some(l) = &self.lip {
-            sys.bowl.lip = if l == "hertz" {
-                LipKind::Hertz
-            } else {
-                LipKind::Linear
+        if let Some(l) = self.lip {
+            sys.bowl.lip = match l {
+                LipArg::Hertz => LipKind::Hertz,
+                LipArg::Linear => LipKind::Linear,
             };
         }
         if let Some(v) = self.damping_scale {

@@ -2,7 +2,7 @@
 //! an interrupted study loses nothing that finished; a rerun reads what is there and skips
 //! it. A torn last line (the process killed mid-write) is dropped on reopening.
 
-use super::{PointResult, ResponseType};
+use super::{PointResult, ResponseType, RunStatus};
 use crate::error::{Error, Result};
 use std::collections::HashMap;
 use std::fs::{File, OpenOptions};
@@ -35,13 +35,53 @@ pub fn format_row(r: &PointResult) -> String {
         r.rhs_evals,
         r.kink_events,
         r.wall_s,
-        r.status.replace([',', '\n'], ";")
+        csv_field(&r.status.to_string())
     )
+}
+
+/// A CSV field as RFC 4180 writes it: quoted, with quotes doubled, when it holds a comma or
+/// a quote; line breaks become spaces (a row is one line, so a torn write is one torn row).
+fn csv_field(s: &str) -> String {
+    let s = s.replace(['\n', '\r'], " ");
+    if s.contains([',', '"']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// The status column: `ok`, or `failed: ` and the reason (quoted as [`csv_field`] wrote it).
+fn parse_status(s: &str, path: &str, line: usize) -> Result<RunStatus> {
+    let s = match s.strip_prefix('"') {
+        Some(q) => q
+            .strip_suffix('"')
+            .ok_or_else(|| {
+                Error::parse(
+                    path,
+                    line,
+                    "status",
+                    "a quoted status without its closing quote",
+                )
+            })?
+            .replace("\"\"", "\""),
+        None => s.to_string(),
+    };
+    match s.strip_prefix("failed: ") {
+        Some(why) => Ok(RunStatus::Failed(why.to_string())),
+        None if s == "ok" => Ok(RunStatus::Ok),
+        None => Err(Error::parse(
+            path,
+            line,
+            "status",
+            format!("expected ok or 'failed: …', found '{s}'"),
+        )),
+    }
 }
 
 /// Parses one line of results.csv; `path` and `line` name it in errors.
 pub fn parse_row(s: &str, path: &str, line: usize) -> Result<PointResult> {
-    let f: Vec<&str> = s.split(',').collect();
+    // the status, last, is the one field that may hold (quoted) commas
+    let f: Vec<&str> = s.splitn(18, ',').collect();
     if f.len() != 18 {
         return Err(Error::parse(
             path,
@@ -105,7 +145,7 @@ pub fn parse_row(s: &str, path: &str, line: usize) -> Result<PointResult> {
         rhs_evals: int(14, "rhs_evals")?,
         kink_events: int(15, "kink_events")?,
         wall_s: num(16, "wall_s")?,
-        status: f[17].to_string(),
+        status: parse_status(f[17], path, line)?,
     })
 }
 
@@ -192,20 +232,17 @@ impl DirLock {
                         std::fs::remove_file(&path).map_err(io)?;
                         continue;
                     }
-                    return Err(Error::invalid(
-                        "--out",
-                        format!(
-                            "{} is being written by another ris run (process {pid} on {h}); if none is running, delete {}",
-                            dir.display(),
-                            path.display()
-                        ),
-                    ));
+                    return Err(Error::Locked {
+                        dir: dir.to_path_buf(),
+                        lock: path,
+                        holder: format!("process {pid} on {h}"),
+                    });
                 }
                 Err(e) => return Err(io(e)),
             }
         }
         Err(Error::invalid(
-            "--out",
+            "dir",
             format!("cannot take the lock {}", path.display()),
         ))
     }
@@ -308,7 +345,7 @@ pub fn merge(sets: Vec<Vec<PointResult>>) -> Result<Vec<PointResult>> {
     }
     Ok(order
         .into_iter()
-        .map(|k| by_key.remove(&k).unwrap())
+        .filter_map(|k| by_key.remove(&k))
         .collect())
 }
 
@@ -335,7 +372,7 @@ mod tests {
             rhs_evals: 70,
             kink_events: 3,
             wall_s: 0.01,
-            status: "ok".into(),
+            status: RunStatus::Ok,
         }
     }
 
@@ -361,6 +398,22 @@ mod tests {
         let (rows, torn) = read(&dir.join("results.csv")).unwrap();
         assert!(!torn && rows.len() == 2);
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_failed_status_with_commas_and_quotes_round_trips() {
+        let mut r = sample(0.5);
+        r.status = RunStatus::Failed("dopri5: more than 10 steps, at \"t = 1\"\nbearing 2".into());
+        let row = format_row(&r);
+        assert!(!row.contains('\n'), "{row}");
+        let back = parse_row(&row, "results.csv", 2).unwrap();
+        assert_eq!(
+            back.status,
+            RunStatus::Failed("dopri5: more than 10 steps, at \"t = 1\" bearing 2".into())
+        );
+        assert_eq!(back.a_max_g.to_bits(), r.a_max_g.to_bits());
+        let e = parse_row(&row.replace("failed", "fine"), "results.csv", 7).unwrap_err();
+        assert!(e.to_string().starts_with("results.csv:7: status:"), "{e}");
     }
 
     #[test]

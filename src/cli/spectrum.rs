@@ -21,7 +21,7 @@ pub struct Args {
     #[arg(long, default_value_t = 0.02, allow_negative_numbers = true)]
     damping: f64,
     /// Shortest and longest period (s).
-    #[arg(long, value_name = "LO,HI", default_value = "0.02,10", value_parser = crate::args::parse_pair)]
+    #[arg(long, value_name = "LO,HI", default_value = "0.02,10", value_parser = super::args::parse_pair)]
     periods: [f64; 2],
     /// Number of periods (log-spaced).
     #[arg(long, default_value_t = 100)]
@@ -90,7 +90,7 @@ pub fn run(a: Args) -> Result<()> {
             .iter()
             .map(|p| (p.period_s, p.psa_m_per_s2 / G))
             .collect();
-        ris_core::plot::record_figure(path, &rec.time, &a_g, &v, &d, &spec, a.damping, &rec.name)?;
+        ris::plot::record_figure(path, &rec.time, &a_g, &v, &d, &spec, a.damping, &rec.name)?;
     }
     Ok(())
 }

@@ -1,0 +1,428 @@
+//! A whole study: its identity ([`StudySpec`], written to `study.json` so that a rerun
+//! continues the same study and shards merge), the parallel loop over its points, and the
+//! outputs written at the end (performance tables and figures).
+
+use super::grid::{Grid, Shard};
+use super::performance::{limits, limits_csv, summarise, summary_csv};
+use super::result::{PointResult, point_key, record_label};
+use super::run::run_point;
+use super::store::{self, ResultsFile};
+use crate::error::{Error, Result};
+use rayon::prelude::*;
+use ris_core::integrate::Atol;
+use ris_core::model::ModelChoice;
+use ris_core::record::{Record, Signal};
+use ris_core::{SimOptions, System};
+use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What a study directory holds, so that a rerun continues the same study and shards merge.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StudySpec {
+    /// The grid.
+    pub grid: Grid,
+    /// The records' labels ([`record_label`]).
+    pub records: Vec<String>,
+    /// The integration method's name.
+    pub method: String,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance.
+    pub atol: f64,
+    /// Whether the bowl's kinks are located.
+    pub kinks: bool,
+    /// Which model: `auto`, `compiled` or `generic`.
+    pub model: String,
+    /// The slice of the grid this directory holds.
+    pub shard: Shard,
+    /// The base system (bowl, damping, masses...) as TOML: a rerun or a shard with other
+    /// physics is a different study.
+    #[serde(default)]
+    pub system: String,
+    /// A digest of each record's samples (its name alone does not identify it).
+    #[serde(default)]
+    pub record_digests: Vec<String>,
+}
+
+impl StudySpec {
+    /// Reads `dir/study.json`.
+    pub fn read(dir: &Path) -> Result<Self> {
+        let path = dir.join("study.json");
+        let text = std::fs::read_to_string(&path).map_err(Error::io(&path))?;
+        serde_json::from_str(&text).map_err(|e| {
+            Error::parse(
+                path.display().to_string(),
+                e.line(),
+                "study.json",
+                format!("not a ris study file: {e}"),
+            )
+        })
+    }
+
+    /// Writes `dir/study.json` atomically.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self)
+            .map_err(|e| Error::invalid("spec", e.to_string()))?;
+        write_atomic(&dir.join("study.json"), &text)
+    }
+}
+
+/// FNV-1a over a record's times and accelerations, as hex.
+fn record_digest(r: &Record) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |v: f64| {
+        for b in v.to_bits().to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for (t, a) in r.time.iter().zip(&r.accel) {
+        eat(*t);
+        eat(a[0]);
+        eat(a[1]);
+    }
+    format!("{h:016x}")
+}
+
+/// A study to run: a grid over records, around a base system, with the options of every run.
+#[derive(Clone, Debug)]
+#[non_exhaustive]
+pub struct Study {
+    /// The grid (default: the paper's 640 points per record).
+    pub grid: Grid,
+    /// The floor-motion records, each run over its whole duration.
+    pub records: Vec<Record>,
+    /// The base system: each point sets its N, e_x and e_y.
+    pub system: System,
+    /// The options of each run (the duration is each record's).
+    pub options: SimOptions,
+    /// Which model (default: compiled where ris has one).
+    pub model: ModelChoice,
+    /// The slice of the grid to run (default: all of it).
+    pub shard: Shard,
+    /// Worker threads (default `None`: all cores).
+    pub threads: Option<usize>,
+    /// Whether to draw the figures at the end (default true).
+    pub plots: bool,
+}
+
+/// What a finished [`Study::run`] did.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[non_exhaustive]
+pub struct StudyRun {
+    /// Points of the grid in this shard.
+    pub points_in_shard: usize,
+    /// Points run now.
+    pub points_run: usize,
+    /// Points found finished in the directory and skipped.
+    pub points_resumed: usize,
+    /// Runs that failed to integrate (each row's status says why).
+    pub failed: usize,
+    /// Wall time of the runs (s).
+    pub wall_s: f64,
+    /// Worker threads used.
+    pub threads: usize,
+    /// Rows of performance.csv (0 for a shard of a larger study: its curves wait for the merge).
+    pub performance_rows: usize,
+    /// Rows of performance_summary.csv.
+    pub summary_rows: usize,
+}
+
+impl Study {
+    /// A study of `grid` over `records` around `system`, with default options.
+    pub fn new(grid: Grid, records: Vec<Record>, system: System) -> Self {
+        Self {
+            grid,
+            records,
+            system,
+            options: SimOptions::new(0.0),
+            model: ModelChoice::default(),
+            shard: Shard::ALL,
+            threads: None,
+            plots: true,
+        }
+    }
+
+    /// The records' labels, checked to be distinct (results are keyed by them).
+    fn labels(&self) -> Result<Vec<String>> {
+        let labels: Vec<String> = self.records.iter().map(record_label).collect();
+        if self.records.is_empty() {
+            return Err(Error::invalid(
+                "records",
+                "a study needs at least one record",
+            ));
+        }
+        if labels.iter().collect::<HashSet<_>>().len() != labels.len() {
+            return Err(Error::invalid(
+                "records",
+                format!("two records share a file name ({labels:?}); results are keyed by it"),
+            ));
+        }
+        Ok(labels)
+    }
+
+    /// The study's identity, as written to `study.json`.
+    pub fn spec(&self) -> Result<StudySpec> {
+        // the points vary N, so one absolute tolerance must serve every state length
+        let Atol::Scalar(atol) = self.options.tol.atol else {
+            return Err(Error::invalid(
+                "options.tol.atol",
+                "a study's runs vary N: give one absolute tolerance for every state",
+            ));
+        };
+        Ok(StudySpec {
+            grid: self.grid.clone(),
+            records: self.labels()?,
+            method: self.options.method.name().into(),
+            rtol: self.options.tol.rtol,
+            atol,
+            kinks: self.options.kinks,
+            model: format!("{:?}", self.model).to_lowercase(),
+            shard: self.shard,
+            system: self.system.to_toml_commented(),
+            record_digests: self.records.iter().map(record_digest).collect(),
+        })
+    }
+
+    /// Writes `dir/study.json`, or checks that the one there is this study's.
+    fn claim(&self, dir: &Path) -> Result<StudySpec> {
+        let spec = self.spec()?;
+        std::fs::create_dir_all(dir).map_err(Error::io(dir))?;
+        if dir.join("study.json").exists() {
+            if StudySpec::read(dir)? != spec {
+                return Err(Error::DifferentStudy {
+                    dir: dir.to_path_buf(),
+                    what: "grid, records, system or options".into(),
+                });
+            }
+        } else {
+            spec.write(dir)?;
+        }
+        Ok(spec)
+    }
+
+    /// Runs the study's points not yet in `dir` in parallel, appending each run to
+    /// `dir/results.csv` as it finishes, then writes the performance tables and figures
+    /// (for the whole study, not a shard). `progress` sees each finished run (from worker
+    /// threads), after it is stored.
+    pub fn run(&self, dir: &Path, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Result<StudyRun> {
+        self.grid.validate()?;
+        let spec = self.claim(dir)?;
+        let (file, existing) = ResultsFile::open(dir)?;
+        let done: HashSet<String> = existing.iter().map(PointResult::key).collect();
+        let all = self.grid.points(self.records.len());
+        let mine: Vec<_> = all
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| self.shard.owns(*i))
+            .map(|(_, p)| p)
+            .collect();
+        let todo: Vec<_> = mine
+            .iter()
+            .filter(|p| !done.contains(&spec_key(&spec, p)))
+            .collect();
+        progress(Progress::Started { runs: todo.len() });
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(self.threads.unwrap_or(0))
+            .build()
+            .map_err(|e| Error::invalid("threads", e.to_string()))?;
+        // the runs are the parallel work: the dense solvers inside them stay sequential
+        faer::set_global_parallelism(faer::Par::Seq);
+        let start = Instant::now();
+        let failures = std::sync::atomic::AtomicUsize::new(0);
+        pool.install(|| {
+            todo.par_iter().try_for_each(|p| -> Result<()> {
+                let rec = &self.records[p.record];
+                let mut o = self.options.clone();
+                o.duration = rec.duration();
+                let r = run_point(
+                    &self.system,
+                    self.model,
+                    rec,
+                    &spec.records[p.record],
+                    p,
+                    &o,
+                )?;
+                if !r.status.is_ok() {
+                    failures.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                }
+                file.append(&r)?;
+                progress(Progress::Finished(&r));
+                Ok(())
+            })
+        })?;
+        let wall_s = start.elapsed().as_secs_f64();
+        drop(file);
+        let (results, _) = store::read(&dir.join("results.csv"))?;
+        // a shard holds a slice of every performance curve: its table would be wrong, so
+        // the performance outputs wait for the merge
+        let (performance_rows, summary_rows) = if self.shard.n > 1 {
+            (0, 0)
+        } else {
+            write_outputs(dir, &results, &self.grid.scales, self.plots)?
+        };
+        Ok(StudyRun {
+            points_in_shard: mine.len(),
+            points_run: todo.len(),
+            points_resumed: mine.len() - todo.len(),
+            failed: failures.into_inner(),
+            wall_s,
+            threads: pool.current_num_threads(),
+            performance_rows,
+            summary_rows,
+        })
+    }
+}
+
+/// What [`Study::run`] tells its progress callback.
+#[derive(Clone, Copy, Debug)]
+#[non_exhaustive]
+pub enum Progress<'a> {
+    /// The runs are about to start: this many remain.
+    Started {
+        /// Runs to do.
+        runs: usize,
+    },
+    /// A run finished and is stored.
+    Finished(&'a PointResult),
+}
+
+/// The key of point `p` of the study `spec`.
+fn spec_key(spec: &StudySpec, p: &super::grid::Point) -> String {
+    point_key(
+        &spec.records[p.record],
+        p.cabinets,
+        p.ex_m,
+        p.ey_m,
+        p.angle_deg,
+        p.scale,
+    )
+}
+
+/// Writes `text` to `path` through a temporary file and a rename, so that a reader never
+/// sees half of it.
+fn write_atomic(path: &Path, text: &str) -> Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".part");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, text).map_err(Error::io(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(Error::io(path))
+}
+
+/// Writes performance.csv, performance_summary.csv and (with `plots`) the figures for a
+/// result set into `dir`; returns the two tables' row counts.
+pub fn write_outputs(
+    dir: &Path,
+    results: &[PointResult],
+    scales: &[f64],
+    plots: bool,
+) -> Result<(usize, usize)> {
+    let lim = limits(results, scales);
+    let sum = summarise(&lim);
+    write_atomic(&dir.join("performance.csv"), &limits_csv(&lim))?;
+    write_atomic(&dir.join("performance_summary.csv"), &summary_csv(&sum))?;
+    if plots {
+        crate::plot::ida_plots(dir, results, &lim, &sum)?;
+    }
+    Ok((lim.len(), sum.len()))
+}
+
+/// What [`merge_dirs`] made.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[non_exhaustive]
+pub struct Merged {
+    /// Shard directories merged.
+    pub shards: usize,
+    /// Points in the merged study.
+    pub points: usize,
+    /// Runs that had failed.
+    pub failed: usize,
+    /// Rows of performance.csv.
+    pub performance_rows: usize,
+    /// Rows of performance_summary.csv.
+    pub summary_rows: usize,
+}
+
+/// Combines the shard directories `dirs` of one study into `out` (results, performance
+/// tables, figures), checking that they belong to one study and hold every point of its
+/// grid exactly once.
+pub fn merge_dirs(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
+    let Some(first_dir) = dirs.first() else {
+        return Err(Error::invalid("dirs", "no shard directories to merge"));
+    };
+    let mut specs = Vec::new();
+    let mut sets = Vec::new();
+    for d in dirs {
+        specs.push(StudySpec::read(d)?);
+        sets.push(store::read(&d.join("results.csv"))?.0);
+    }
+    let first = specs[0].clone();
+    for (s, d) in specs.iter().zip(dirs) {
+        let same = StudySpec {
+            shard: first.shard,
+            ..s.clone()
+        } == first;
+        if !same {
+            return Err(Error::DifferentStudy {
+                dir: d.clone(),
+                what: format!("its study and that of {}", first_dir.display()),
+            });
+        }
+    }
+    let merged = store::merge(sets)?;
+    check_complete(&first, &merged)?;
+    std::fs::create_dir_all(out).map_err(Error::io(out))?;
+    StudySpec {
+        shard: Shard::ALL,
+        ..first.clone()
+    }
+    .write(out)?;
+    let mut text = format!("{}\n", store::HEADER);
+    for r in &merged {
+        text += &store::format_row(r);
+        text.push('\n');
+    }
+    write_atomic(&out.join("results.csv"), &text)?;
+    let (performance_rows, summary_rows) = write_outputs(out, &merged, &first.grid.scales, true)?;
+    Ok(Merged {
+        shards: dirs.len(),
+        points: merged.len(),
+        failed: merged.iter().filter(|r| !r.status.is_ok()).count(),
+        performance_rows,
+        summary_rows,
+    })
+}
+
+/// Every point of `spec`'s grid exactly once in `merged`.
+fn check_complete(spec: &StudySpec, merged: &[PointResult]) -> Result<()> {
+    let all = spec.grid.points(spec.records.len());
+    let have: HashSet<String> = merged.iter().map(PointResult::key).collect();
+    let missing: Vec<String> = all
+        .iter()
+        .map(|p| spec_key(spec, p))
+        .filter(|k| !have.contains(k))
+        .collect();
+    if let Some(example) = missing.first() {
+        return Err(Error::invalid(
+            "dirs",
+            format!(
+                "{} of {} points are missing, e.g. {example}",
+                missing.len(),
+                all.len()
+            ),
+        ));
+    }
+    if merged.len() != all.len() {
+        return Err(Error::invalid(
+            "dirs",
+            format!(
+                "{} results for {} grid points: some do not belong to the grid",
+                merged.len(),
+                all.len()
+            ),
+        ));
+    }
+    Ok(())
+}
