@@ -8,9 +8,10 @@ use ris_core::damping::DampingModel;
 use ris_core::integrate::{
     DenseOutput, Dopri5, Dopri5Settings, Integrator, NoObserver, Observer, Tolerances,
 };
-use ris_core::model::{BALLS, Forced};
+use ris_core::model::Forced;
 use ris_core::record::{Excitation, Still, TablePulse};
 use ris_core::response::{Sampler, bearing_displacement_vector};
+use ris_core::state::BALLS;
 use ris_core::{Geometry, Model, SimOptions, System, simulate};
 use std::f64::consts::PI;
 use std::ops::ControlFlow;

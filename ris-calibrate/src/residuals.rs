@@ -14,7 +14,7 @@ use nalgebra::DMatrix;
 use ris_core::integrate::{
     DenseOutput, Dopri5, Dopri5Settings, Integrator, Observer, OdeProblem, Tolerances,
 };
-use ris_core::model::{ModelChoice, ModelVisitor, kink_functions, with_model};
+use ris_core::model::{AnyModel, ModelChoice, kink_functions};
 use ris_core::record::{Excitation, GroundMotion, Interpolated, Record};
 use ris_core::{Model, System};
 use std::cell::RefCell;
@@ -156,9 +156,9 @@ struct Simulate<'a> {
     tol: &'a Tolerances,
 }
 
-impl ModelVisitor for Simulate<'_> {
-    type Output = Result<Response>;
-    fn visit<M: Model>(self, model: &M) -> Result<Response> {
+impl Simulate<'_> {
+    /// Integrates the record's window on `model`, with the sensitivities when asked.
+    fn on<M: Model>(self, model: &M) -> Result<Response> {
         let n = model.n_states();
         let ground = Excitation::new(self.input, 1.0, 0.0);
         let times = &self.rec.time[self.window.0..self.window.1];
@@ -284,11 +284,12 @@ pub(crate) fn respond_input(
         None
     };
     let choice = if with_sens {
-        if !ris_core::model::COMPILED_CABINETS.contains(&sys.cabinets) {
+        if !ris_core::model::compiled_cabinets().contains(&sys.cabinets) {
             return Err(Error::invalid(
                 "jacobian",
                 format!(
-                    "sensitivities need a compiled model's parameter Jacobian, and ris ships compiled models for N = 1, 2, 4, 8 only (this record has N = {}); use finite differences",
+                    "sensitivities need a compiled model's parameter Jacobian, and this ris-core has compiled models for N = {:?} only (this record has N = {}); use finite differences",
+                    ris_core::model::compiled_cabinets(),
                     sys.cabinets
                 ),
             ));
@@ -297,18 +298,16 @@ pub(crate) fn respond_input(
     } else {
         ModelChoice::Auto
     };
-    with_model(
-        &sys,
-        choice,
-        Simulate {
-            rec,
-            input,
-            window,
-            chain: c.as_ref(),
-            p: params.len(),
-            tol,
-        },
-    )?
+    let model = AnyModel::with_choice(&sys, choice)?;
+    Simulate {
+        rec,
+        input,
+        window,
+        chain: c.as_ref(),
+        p: params.len(),
+        tol,
+    }
+    .on(&model)
 }
 
 /// The record's ground motion for the model (a helper for synthesis).

@@ -5,7 +5,7 @@ use crate::error::{Error, Result};
 use crate::record::{Channel, FreeResponseRecord, GRAVITY};
 use crate::residuals::Sampler;
 use ris_core::integrate::{Dopri5, Dopri5Settings, Integrator, Tolerances};
-use ris_core::model::{Forced, ModelChoice, ModelVisitor, with_model};
+use ris_core::model::{AnyModel, Forced};
 use ris_core::record::{Excitation, GroundMotion, Interpolation, Record, TablePulse};
 use ris_core::{Model, System};
 use serde::Serialize;
@@ -82,9 +82,9 @@ struct Run<'a, G> {
 
 type Histories = (Vec<Vec<f64>>, Vec<Vec<f64>>);
 
-impl<G: GroundMotion> ModelVisitor for Run<'_, G> {
-    type Output = Result<Histories>;
-    fn visit<M: Model>(self, m: &M) -> Self::Output {
+impl<G: GroundMotion> Run<'_, G> {
+    /// The platform's states and rates at the record's times, integrated on `m`.
+    fn on<M: Model>(self, m: &M) -> Result<Histories> {
         let mut obs = Sampler::new(self.times, 6);
         let mut d = Dopri5::new(Dopri5Settings::with_tol(Tolerances::new(1e-11, 1e-14)));
         d.integrate(
@@ -189,7 +189,7 @@ pub fn free_response(sys: &System, spec: &SynthSpec) -> Result<FreeResponseRecor
         times: &times,
         ground,
     };
-    let (y, dy) = with_model(sys, ModelChoice::Auto, run)??;
+    let (y, dy) = run.on(&AnyModel::new(sys)?)?;
     let mut g = Gauss(spec.seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x5DEE_CE66);
     let mut noisy = |v: f64, sd: f64| v + sd * g.next();
     let input: Vec<[f64; 2]> = times

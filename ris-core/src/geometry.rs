@@ -4,8 +4,7 @@
 //! points s_j and the permissible rotation θ_o (Eq. 21, MODEL-NOTES reading).
 
 use crate::bowl::Bowl;
-use crate::damping::DampingModel;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::system::{OutputPoint, System};
 
 /// Everything the equations of motion need, derived once from a [`System`].
@@ -62,14 +61,6 @@ impl Geometry {
         let n_cab = sys.cabinets;
         let n = sys.bearings();
         let (lx, ly) = (sys.plank_spacing_m, sys.bearing_spacing_m);
-        let ex = sys.ex_m / lx;
-        let ey = sys.ey_m / ly;
-        let a = [
-            (1.0 - 2.0 * ex) * (1.0 - 2.0 * ey) / 4.0,
-            (1.0 - 2.0 * ex) * (1.0 + 2.0 * ey) / 4.0,
-            (1.0 + 2.0 * ex) * (1.0 - 2.0 * ey) / 4.0,
-            (1.0 + 2.0 * ex) * (1.0 + 2.0 * ey) / 4.0,
-        ];
         let xi: Vec<[f64; 2]> = (0..n)
             .map(|i| {
                 let plank = (i / 2) as f64;
@@ -77,39 +68,12 @@ impl Geometry {
                 [(plank - 0.5 * n_cab as f64) * lx, y]
             })
             .collect();
-        // Cabinet j (0-based) rests on planks j (its x− corners, a1/a2) and j + 1 (a3/a4).
-        let mut b = vec![0.0; n];
-        for j in 0..n_cab {
-            b[2 * j] += a[0];
-            b[2 * j + 1] += a[1];
-            b[2 * j + 2] += a[2];
-            b[2 * j + 3] += a[3];
-        }
+        let [ex, ey] = sys.eccentricity_ratios();
+        let a = sys.corner_weights();
+        let b = sys.bearing_weights();
         let m = sys.cabinet_mass_kg;
         let bearing_mass: Vec<f64> = b.iter().map(|bi| m * bi).collect();
-        let d = &sys.damping;
-        let damping: Vec<f64> = match d.model {
-            DampingModel::Eq14 => bearing_mass
-                .iter()
-                .map(|mi| d.scale * d.law.coefficient(*mi))
-                .collect(),
-            DampingModel::PerBearing => {
-                d.per_bearing_ns_per_m.iter().map(|c| d.scale * c).collect()
-            }
-            DampingModel::None => vec![0.0; n],
-        };
-        if let Some(i) = damping.iter().position(|c| !(c.is_finite() && *c >= 0.0)) {
-            return Err(Error::invalid(
-                "damping.law",
-                format!(
-                    "Eq. (14) with these coefficients gives c_{} = {:.4} N·s/m for bearing {} (m_i = {:.1} kg); damping must be >= 0",
-                    i + 1,
-                    damping[i],
-                    i + 1,
-                    bearing_mass[i]
-                ),
-            ));
-        }
+        let damping = sys.damping_coefficients(&bearing_mass);
         let total_mass = n_cab as f64 * m;
         let inertia_o = xi
             .iter()
@@ -165,6 +129,7 @@ impl Geometry {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::damping::DampingModel;
 
     fn geom(n: usize) -> Geometry {
         Geometry::new(&System::with_cabinets(n)).unwrap()

@@ -30,6 +30,7 @@ pub mod damping;
 pub mod error;
 pub mod geometry;
 pub mod integrate;
+pub mod kinematics;
 pub mod linalg;
 pub mod model;
 pub mod real;
@@ -37,12 +38,15 @@ pub mod record;
 pub mod response;
 pub mod simulate;
 pub mod spectrum;
+pub mod state;
 pub mod synth;
 pub mod system;
 
 pub use error::{Error, Result};
 pub use geometry::Geometry;
-pub use model::{GenericModel, Model};
+pub use model::{AnyModel, GenericModel, Model};
 pub use nalgebra;
+/// Derives and compiles the model of an N-cabinet array (see the `ris-macros` crate).
+pub use ris_macros::ris_model;
 pub use simulate::{Method, SimOptions, SimResult, simulate};
 pub use system::System;

@@ -4,28 +4,24 @@
 
 use crate::geometry::Geometry;
 use crate::integrate::{DenseOutput, Observer};
-use crate::model::{BALLS, Model, OMEGA, THETA};
+use crate::kinematics::{Rotation, ball_and_contact, bearing_displacement};
+use crate::model::Model;
 use crate::record::GroundMotion;
+use crate::state::{BALLS, OMEGA, THETA, VX, VY};
 use crate::system::G;
 use std::io::Write;
 use std::ops::ControlFlow;
 
 /// |r_i| and |q_i| of bearing i: the ball's distance from the lower and upper bowl centres.
 pub fn ball_radii(g: &Geometry, x: &[f64], i: usize) -> (f64, f64) {
-    let r = [x[BALLS + 2 * i], x[BALLS + 2 * i + 1]];
-    let p = bearing_displacement_vector(g, x, i);
-    (r[0].hypot(r[1]), (p[0] - r[0]).hypot(p[1] - r[1]))
+    let (r, q) = ball_and_contact(x, &Rotation::of_state(x), i, g.xi[i]);
+    (r[0].hypot(r[1]), q[0].hypot(q[1]))
 }
 
 /// p_i = u + (R_θ − I) ξ_i, the displacement across bearing i.
 #[inline]
 pub fn bearing_displacement_vector(g: &Geometry, x: &[f64], i: usize) -> [f64; 2] {
-    let (s, c) = x[THETA].sin_cos();
-    let xi = g.xi[i];
-    [
-        x[0] + (c - 1.0) * xi[0] - s * xi[1],
-        x[1] + s * xi[0] + (c - 1.0) * xi[1],
-    ]
+    bearing_displacement(x, &Rotation::of_state(x), g.xi[i])
 }
 
 /// The largest |p_i| and its bearing (0-based). p_i is affine in ξ_i, so the maximum of
@@ -39,19 +35,15 @@ pub fn max_bearing_displacement(g: &Geometry, x: &[f64]) -> (f64, usize) {
 /// [`max_bearing_displacement`] squared (no square root).
 #[inline]
 pub fn max_bearing_displacement_sq(g: &Geometry, x: &[f64]) -> (f64, usize) {
-    max_bearing_displacement_sq_at(g, x, x[THETA].sin_cos())
+    max_bearing_displacement_sq_at(g, x, &Rotation::of_state(x))
 }
 
 /// [`max_bearing_displacement_sq`] given (sin θ, cos θ).
 #[inline]
-fn max_bearing_displacement_sq_at(g: &Geometry, x: &[f64], (s, c): (f64, f64)) -> (f64, usize) {
+fn max_bearing_displacement_sq_at(g: &Geometry, x: &[f64], rot: &Rotation<f64>) -> (f64, usize) {
     let mut best = (f64::NEG_INFINITY, 0);
     for &i in &g.corners {
-        let xi = g.xi[i];
-        let p = [
-            x[0] + (c - 1.0) * xi[0] - s * xi[1],
-            x[1] + s * xi[0] + (c - 1.0) * xi[1],
-        ];
+        let p = bearing_displacement(x, rot, g.xi[i]);
         let d2 = p[0] * p[0] + p[1] * p[1];
         if d2 > best.0 {
             best = (d2, i);
@@ -68,7 +60,7 @@ pub fn cabinet_accelerations(
     ag: [f64; 2],
     out: &mut [[f64; 2]],
 ) {
-    cabinet_accelerations_at(g, x, dx, ag, x[THETA].sin_cos(), out);
+    cabinet_accelerations_at(g, x, dx, ag, &Rotation::of_state(x), out);
 }
 
 /// [`cabinet_accelerations`] given (sin θ, cos θ).
@@ -78,15 +70,15 @@ fn cabinet_accelerations_at(
     x: &[f64],
     dx: &[f64],
     ag: [f64; 2],
-    (s, c): (f64, f64),
+    rot: &Rotation<f64>,
     out: &mut [[f64; 2]],
 ) {
     let (alpha, om2) = (dx[OMEGA], x[OMEGA] * x[OMEGA]);
     for (a, sj) in out.iter_mut().zip(&g.output_points) {
-        let rs = [c * sj[0] - s * sj[1], s * sj[0] + c * sj[1]];
+        let rs = rot.apply(*sj);
         // R' s = D R s = (−(Rs)_y, (Rs)_x); R'' s = −R s
-        a[0] = ag[0] + dx[3] - alpha * rs[1] - om2 * rs[0];
-        a[1] = ag[1] + dx[4] + alpha * rs[0] - om2 * rs[1];
+        a[0] = ag[0] + dx[VX] - alpha * rs[1] - om2 * rs[0];
+        a[1] = ag[1] + dx[VY] + alpha * rs[0] - om2 * rs[1];
     }
 }
 
@@ -108,10 +100,9 @@ impl Energy {
 
 /// The energy of state x.
 pub fn energy(g: &Geometry, x: &[f64]) -> Energy {
-    let (s, c) = x[THETA].sin_cos();
-    let re = [c * g.e[0] - s * g.e[1], s * g.e[0] + c * g.e[1]];
+    let re = Rotation::of_state(x).apply(g.e);
     let dre = [-re[1], re[0]];
-    let (vx, vy, om) = (x[3], x[4], x[OMEGA]);
+    let (vx, vy, om) = (x[VX], x[VY], x[OMEGA]);
     let m = g.total_mass;
     let kinetic = 0.5 * m * (vx * vx + vy * vy)
         + m * om * (vx * dre[0] + vy * dre[1])
@@ -270,8 +261,8 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
             _ => self.model.rhs(&self.x, ag, &mut self.dx),
         }
         // one sin_cos of θ serves the accelerations and the displacements
-        let trig = self.x[THETA].sin_cos();
-        cabinet_accelerations_at(g, &self.x, &self.dx, ag, trig, &mut self.acc);
+        let rot = Rotation::of_state(&self.x);
+        cabinet_accelerations_at(g, &self.x, &self.dx, ag, &rot, &mut self.acc);
         let p = &mut self.peaks;
         // squared magnitudes are compared; a square root only when a maximum is beaten
         let a2_max = p.a_max_m_per_s2 * p.a_max_m_per_s2;
@@ -289,7 +280,7 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
             p.a_max_cabinet = bj + 1;
             self.new_max[0] = Some(t);
         }
-        let (d2, i) = max_bearing_displacement_sq_at(g, &self.x, trig);
+        let (d2, i) = max_bearing_displacement_sq_at(g, &self.x, &rot);
         let d = d2.sqrt();
         if d > p.d_max_m {
             p.d_max_m = d;
@@ -333,15 +324,15 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
                 self.model.rhs(&self.x, ag, &mut self.dx);
             }
         }
-        let trig = self.x[THETA].sin_cos();
-        cabinet_accelerations_at(g, &self.x, &self.dx, ag, trig, &mut self.acc);
+        let rot = Rotation::of_state(&self.x);
+        cabinet_accelerations_at(g, &self.x, &self.dx, ag, &rot, &mut self.acc);
         let (a2, j) = self
             .acc
             .iter()
             .enumerate()
             .map(|(j, a)| (a[0] * a[0] + a[1] * a[1], j))
             .fold((f64::NEG_INFINITY, 0), |m, x| if x.0 > m.0 { x } else { m });
-        let (d2, i) = max_bearing_displacement_sq_at(g, &self.x, trig);
+        let (d2, i) = max_bearing_displacement_sq_at(g, &self.x, &rot);
         [(a2.sqrt(), j), (d2.sqrt(), i), (self.x[THETA].abs(), 0)]
     }
 

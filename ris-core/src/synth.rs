@@ -263,6 +263,19 @@ pub fn simqke(target: &TargetSpectrum, s: &SynthSettings) -> Result<Synthesis> {
     })
 }
 
+/// The CSV of a surrogate: `#` lines that say what it is and how it was made, then `t,ag_g`.
+pub fn surrogate_csv(rec: &Record, header: &[String]) -> String {
+    let mut s = String::new();
+    for h in header {
+        s += &format!("# {h}\n");
+    }
+    s += "t,ag_g\n";
+    for (t, a) in rec.time.iter().zip(&rec.accel) {
+        s += &format!("{t:.3},{:.9e}\n", a[0] / G);
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -311,17 +324,4 @@ mod tests {
         let (v, d) = end_motion(&acc, 0.01);
         assert!(v.abs() < 1e-9 && d.abs() < 1e-9);
     }
-}
-
-/// The CSV of a surrogate: `#` lines that say what it is and how it was made, then `t,ag_g`.
-pub fn surrogate_csv(rec: &Record, header: &[String]) -> String {
-    let mut s = String::new();
-    for h in header {
-        s += &format!("# {h}\n");
-    }
-    s += "t,ag_g\n";
-    for (t, a) in rec.time.iter().zip(&rec.accel) {
-        s += &format!("{t:.3},{:.9e}\n", a[0] / G);
-    }
-    s
 }

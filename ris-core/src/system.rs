@@ -315,6 +315,82 @@ impl System {
                 ));
             }
         }
+        self.check_damping_coefficients()
+    }
+
+    /// The eccentricity ratios ε = (e_x / l_x, e_y / l_y).
+    pub fn eccentricity_ratios(&self) -> [f64; 2] {
+        [
+            self.ex_m / self.plank_spacing_m,
+            self.ey_m / self.bearing_spacing_m,
+        ]
+    }
+
+    /// The weights a_1…a_4 of Eq. (6): each corner's share of a cabinet's weight.
+    pub fn corner_weights(&self) -> [f64; 4] {
+        let [ex, ey] = self.eccentricity_ratios();
+        [
+            (1.0 - 2.0 * ex) * (1.0 - 2.0 * ey) / 4.0,
+            (1.0 - 2.0 * ex) * (1.0 + 2.0 * ey) / 4.0,
+            (1.0 + 2.0 * ex) * (1.0 - 2.0 * ey) / 4.0,
+            (1.0 + 2.0 * ex) * (1.0 + 2.0 * ey) / 4.0,
+        ]
+    }
+
+    /// The weights b_i: each bearing's share of one cabinet's weight, bearings numbered plank
+    /// by plank. Cabinet j (0-based) rests on planks j (its x− corners, a_1/a_2) and j + 1
+    /// (a_3/a_4).
+    pub fn bearing_weights(&self) -> Vec<f64> {
+        let a = self.corner_weights();
+        let mut b = vec![0.0; self.bearings()];
+        for j in 0..self.cabinets {
+            b[2 * j] += a[0];
+            b[2 * j + 1] += a[1];
+            b[2 * j + 2] += a[2];
+            b[2 * j + 3] += a[3];
+        }
+        b
+    }
+
+    /// Each bearing's mass m_i = m b_i (kg).
+    pub fn bearing_masses(&self) -> Vec<f64> {
+        let m = self.cabinet_mass_kg;
+        self.bearing_weights().iter().map(|bi| m * bi).collect()
+    }
+
+    /// Each bearing's damping coefficient c_i (N·s/m) for the bearing masses `bearing_mass`
+    /// ([`System::bearing_masses`]): Eq. (14), the per-bearing values or none, times the
+    /// damping scale.
+    pub fn damping_coefficients(&self, bearing_mass: &[f64]) -> Vec<f64> {
+        let d = &self.damping;
+        match d.model {
+            DampingModel::Eq14 => bearing_mass
+                .iter()
+                .map(|mi| d.scale * d.law.coefficient(*mi))
+                .collect(),
+            DampingModel::PerBearing => {
+                d.per_bearing_ns_per_m.iter().map(|c| d.scale * c).collect()
+            }
+            DampingModel::None => vec![0.0; bearing_mass.len()],
+        }
+    }
+
+    /// What only the bearing masses show: Eq. (14) gives every bearing a damping ≥ 0.
+    fn check_damping_coefficients(&self) -> Result<()> {
+        let bearing_mass = self.bearing_masses();
+        let damping = self.damping_coefficients(&bearing_mass);
+        if let Some(i) = damping.iter().position(|c| !(c.is_finite() && *c >= 0.0)) {
+            return Err(Error::invalid(
+                "damping.law",
+                format!(
+                    "Eq. (14) with these coefficients gives c_{} = {:.4} N·s/m for bearing {} (m_i = {:.1} kg); damping must be >= 0",
+                    i + 1,
+                    damping[i],
+                    i + 1,
+                    bearing_mass[i]
+                ),
+            ));
+        }
         Ok(())
     }
 
@@ -327,8 +403,7 @@ impl System {
                 .unwrap_or(0);
             Error::parse(name, line, "toml", e.message().trim().to_string())
         })?;
-        // validation, including what only the derived geometry shows (Eq. 14's c_i)
-        crate::geometry::Geometry::new(&sys).map_err(|e| match e {
+        sys.validate().map_err(|e| match e {
             Error::Invalid { field, message } => {
                 Error::parse(name, line_of_field(text, &field), field, message)
             }

@@ -3,9 +3,10 @@
 
 use ris_core::damping::DampingModel;
 use ris_core::integrate::{Dopri5, Dopri5Settings, Integrator, Observer, Tolerances};
-use ris_core::model::{BALLS, Forced};
+use ris_core::model::Forced;
 use ris_core::record::{Excitation, Still, TablePulse};
 use ris_core::response::{Sampler, bearing_displacement_vector, energy, half_cycles};
+use ris_core::state::BALLS;
 use ris_core::{GenericModel, Geometry, Model, System};
 use std::f64::consts::PI;
 

@@ -3,7 +3,7 @@
 use super::args::{SystemArgs, parse_pair, parse_vector};
 use anyhow::{Result, bail};
 use ris_core::Model;
-use ris_core::model::{ModelChoice, ModelVisitor, with_model};
+use ris_core::model::{AnyModel, ModelChoice};
 
 /// Evaluate ẋ = f(x, ü_g) at one state and print it as a JSON array (SI units).
 ///
@@ -32,9 +32,9 @@ struct Eval<'a> {
     a: &'a Args,
 }
 
-impl ModelVisitor for Eval<'_> {
-    type Output = Result<String>;
-    fn visit<M: Model>(self, model: &M) -> Result<String> {
+impl Eval<'_> {
+    /// ẋ or its Jacobian on `model`, as JSON.
+    fn on(self, model: &AnyModel) -> Result<String> {
         let n = model.n_states();
         if self.x.len() != n {
             bail!(
@@ -61,7 +61,8 @@ impl ModelVisitor for Eval<'_> {
 pub fn run(a: Args) -> Result<()> {
     let sys = a.system.build()?;
     let x = parse_vector(&a.state, "--state")?;
-    let out = with_model(&sys, a.model.unwrap_or_default(), Eval { x: &x, a: &a })??;
+    let model = AnyModel::with_choice(&sys, a.model.unwrap_or_default())?;
+    let out = Eval { x: &x, a: &a }.on(&model)?;
     out!("{out}");
     Ok(())
 }

@@ -4,7 +4,7 @@ use super::args::{SystemArgs, parse_vector};
 use super::output::AtomicFile;
 use anyhow::{Context, Result, bail};
 use ris_core::integrate::NoObserver;
-use ris_core::model::{ModelChoice, ModelVisitor, with_model};
+use ris_core::model::{AnyModel, ModelChoice};
 use ris_core::record::{Excitation, Record, Signal, TablePulse};
 use ris_core::response::HistoryWriter;
 use ris_core::{Method, Model, SimOptions, simulate};
@@ -118,34 +118,28 @@ pub fn run(a: Args) -> Result<()> {
             let name = rec.name.clone();
             let warnings = rec.warnings.clone();
             let ground = Excitation::new(rec, a.scale, a.angle);
-            with_model(
-                &sys,
-                choice,
-                Run {
-                    a: &a,
-                    ground,
-                    record: &name,
-                    duration,
-                    warnings,
-                },
-            )?
+            Run {
+                a: &a,
+                ground,
+                record: &name,
+                duration,
+                warnings,
+            }
+            .on(&AnyModel::with_choice(&sys, choice)?)
         }
         None => {
             let pulse = TablePulse::default();
             let name = pulse.name().to_string();
             let duration = a.duration.unwrap_or(20.0);
             let ground = Excitation::new(pulse, a.scale, a.angle);
-            with_model(
-                &sys,
-                choice,
-                Run {
-                    a: &a,
-                    ground,
-                    record: &name,
-                    duration,
-                    warnings: vec![],
-                },
-            )?
+            Run {
+                a: &a,
+                ground,
+                record: &name,
+                duration,
+                warnings: vec![],
+            }
+            .on(&AnyModel::with_choice(&sys, choice)?)
         }
     }
 }
@@ -158,9 +152,9 @@ struct Run<'a, S> {
     warnings: Vec<String>,
 }
 
-impl<S: Signal> ModelVisitor for Run<'_, S> {
-    type Output = Result<()>;
-    fn visit<M: Model>(self, model: &M) -> Result<()> {
+impl<S: Signal> Run<'_, S> {
+    /// Runs on `model` and prints the result.
+    fn on(self, model: &AnyModel) -> Result<()> {
         let Run {
             a,
             ground,

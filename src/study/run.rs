@@ -5,68 +5,66 @@ use super::grid::Point;
 use super::result::{ACCEL_LIMIT_G, PointResult, ResponseType, RunStatus, record_label};
 use crate::error::Result;
 use ris_core::integrate::NoObserver;
-use ris_core::model::{ModelChoice, ModelVisitor, with_model};
+use ris_core::model::{AnyModel, ModelChoice};
 use ris_core::record::{Excitation, Record};
 use ris_core::system::{G, System};
 use ris_core::{Model, SimOptions, simulate};
 
-struct RunPoint<'a> {
-    record: &'a Record,
-    label: &'a str,
-    point: &'a Point,
-    opts: &'a SimOptions,
-}
-
-impl ModelVisitor for RunPoint<'_> {
-    type Output = PointResult;
-    fn visit<M: Model>(self, model: &M) -> PointResult {
-        let p = self.point;
-        let ground = Excitation::new(self.record, p.scale, p.angle_deg);
-        let base = PointResult {
-            record: self.label.to_string(),
-            cabinets: p.cabinets,
-            ex_m: p.ex_m,
-            ey_m: p.ey_m,
-            angle_deg: p.angle_deg,
-            scale: p.scale,
-            a_max_g: f64::NAN,
-            d_max_m: f64::NAN,
-            theta_max_rad: f64::NAN,
-            impact: false,
-            response_type: None,
-            first_impact_time_s: None,
-            steps: 0,
-            rejected: 0,
-            rhs_evals: 0,
-            kink_events: 0,
-            wall_s: 0.0,
-            status: RunStatus::Ok,
-        };
-        let start = std::time::Instant::now();
-        match simulate(model, &ground, self.opts, &mut NoObserver) {
-            Ok(r) => {
-                let a = r.peaks.a_max_m_per_s2 / G;
-                PointResult {
-                    a_max_g: a,
-                    d_max_m: r.peaks.d_max_m,
-                    theta_max_rad: r.peaks.theta_max_rad,
-                    impact: r.peaks.impact(),
-                    response_type: Some(ResponseType::classify(a, r.peaks.impact(), ACCEL_LIMIT_G)),
-                    first_impact_time_s: r.peaks.first_impact_time_s,
-                    steps: r.stats.steps,
-                    rejected: r.stats.rejected,
-                    rhs_evals: r.stats.rhs_evals,
-                    kink_events: r.stats.kink_events,
-                    wall_s: start.elapsed().as_secs_f64(),
-                    ..base
-                }
-            }
-            Err(e) => PointResult {
+/// Runs `point` on `model` (built for the point's N and eccentricity), under `record`
+/// (labelled `label`) scaled and rotated; an integration failure is the result's status.
+pub fn run_on<M: Model>(
+    model: &M,
+    record: &Record,
+    label: &str,
+    point: &Point,
+    opts: &SimOptions,
+) -> PointResult {
+    let p = point;
+    let ground = Excitation::new(record, p.scale, p.angle_deg);
+    let base = PointResult {
+        record: label.to_string(),
+        cabinets: p.cabinets,
+        ex_m: p.ex_m,
+        ey_m: p.ey_m,
+        angle_deg: p.angle_deg,
+        scale: p.scale,
+        a_max_g: f64::NAN,
+        d_max_m: f64::NAN,
+        theta_max_rad: f64::NAN,
+        impact: false,
+        response_type: None,
+        first_impact_time_s: None,
+        steps: 0,
+        rejected: 0,
+        rhs_evals: 0,
+        kink_events: 0,
+        wall_s: 0.0,
+        status: RunStatus::Ok,
+    };
+    let start = std::time::Instant::now();
+    match simulate(model, &ground, opts, &mut NoObserver) {
+        Ok(r) => {
+            let a = r.peaks.a_max_m_per_s2 / G;
+            PointResult {
+                a_max_g: a,
+                d_max_m: r.peaks.d_max_m,
+                theta_max_rad: r.peaks.theta_max_rad,
+                impact: r.peaks.impact(),
+                response_type: Some(ResponseType::classify(a, r.peaks.impact(), ACCEL_LIMIT_G)),
+                first_impact_time_s: r.peaks.first_impact_time_s,
+                steps: r.stats.steps,
+                rejected: r.stats.rejected,
+                rhs_evals: r.stats.rhs_evals,
+                kink_events: r.stats.kink_events,
                 wall_s: start.elapsed().as_secs_f64(),
-                status: RunStatus::Failed(e.to_string()),
                 ..base
-            },
+            }
         }
+        Err(e) => PointResult {
+            wall_s: start.elapsed().as_secs_f64(),
+            status: RunStatus::Failed(e.to_string()),
+            ..base
+        },
     }
 }
 
@@ -85,16 +83,8 @@ pub fn run_point(
     sys.ex_m = point.ex_m;
     sys.ey_m = point.ey_m;
     sys.validate()?;
-    Ok(with_model(
-        &sys,
-        choice,
-        RunPoint {
-            record,
-            label,
-            point,
-            opts,
-        },
-    )?)
+    let model = AnyModel::with_choice(&sys, choice)?;
+    Ok(run_on(&model, record, label, point, opts))
 }
 
 /// The smallest scale in `scales` (ascending) at which the point first impacts, if any.

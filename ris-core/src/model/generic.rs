@@ -19,10 +19,12 @@
 //! (The paper's footnote 2 writes R_θ ξ_i ≡ ξ_i + r_i − u − q_i; it is + q_i. The slip does
 //! not reach Eq. (11), because the term it touches, q̂ᵀ D q, vanishes.)
 
-use super::{BALLS, Model};
+use super::Model;
 use crate::error::Result;
 use crate::geometry::Geometry;
+use crate::kinematics::{Rotation, upper_contact};
 use crate::real::{Dual, Real};
+use crate::state::BALLS;
 use crate::system::System;
 use nalgebra::DMatrix;
 
@@ -60,10 +62,9 @@ impl GenericModel {
         let g = &self.geom;
         let (ux, uy, th) = (x[0], x[1], x[2]);
         let (vx, vy, om) = (x[3], x[4], x[5]);
-        let (c, s) = (th.cos(), th.sin());
-        let [ex, ey] = g.e;
+        let rot = Rotation::new(th.sin(), th.cos());
         // R e and R' e = D R e
-        let re = [c * ex - s * ey, s * ex + c * ey];
+        let re = rot.apply(g.e);
         let dre = [-re[1], re[0]];
         let mut f_sum = [S::cst(0.0), S::cst(0.0)];
         let mut moment = S::cst(0.0);
@@ -75,11 +76,8 @@ impl GenericModel {
             let rdot = [(vx - om * w[1]) * 0.5, (vy + om * w[0]) * 0.5];
             dx[BALLS + 2 * i] = rdot[0];
             dx[BALLS + 2 * i + 1] = rdot[1];
-            // q = u + (R − I)ξ − r
-            let q = [
-                ux + c * xi[0] - s * xi[1] - xi[0] - r[0],
-                uy + s * xi[0] + c * xi[1] - xi[1] - r[1],
-            ];
+            // q = p − r, p = u + (R − I)ξ
+            let q = upper_contact(rot.bearing_displacement([ux, uy], xi), r);
             let weight = g.bearing_mass[i] * g.gravity;
             // Eq. (12): f^L = m g b η'(r) r̂, f^U = m g b η'(q) q̂, in the smooth vector form
             let fl = g.bowl.gradient_vector(r);

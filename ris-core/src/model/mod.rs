@@ -2,36 +2,27 @@
 //! macro-generated compiled models) satisfies, and [`Forced`], which couples a model to a
 //! ground motion as an ODE problem for the integrators.
 //!
-//! State (Eq. 15): `x = [u_x, u_y, θ, u̇_x, u̇_y, θ̇, r_1x, r_1y, …, r_nx, r_ny]`.
+//! The state's layout (Eq. 15) is [`crate::state`]'s; the kinematics the kink functions
+//! use is [`crate::kinematics`]'s.
 
+pub mod any;
+#[cfg(feature = "compiled-models")]
 pub mod compiled;
 pub mod generic;
 
+pub use any::AnyModel;
 pub use generic::GenericModel;
 
 use crate::bowl::Region;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::geometry::Geometry;
 use crate::integrate::OdeProblem;
+use crate::kinematics::{Rotation, ball_and_contact};
 use crate::record::GroundMotion;
 use crate::response;
+use crate::state::{BALLS, OMEGA, THETA, UX, UY, VX, VY};
 use crate::system::System;
 use nalgebra::DMatrix;
-
-/// Index of u_x in the state.
-pub const UX: usize = 0;
-/// Index of u_y.
-pub const UY: usize = 1;
-/// Index of θ.
-pub const THETA: usize = 2;
-/// Index of u̇_x.
-pub const VX: usize = 3;
-/// Index of u̇_y.
-pub const VY: usize = 4;
-/// Index of θ̇.
-pub const OMEGA: usize = 5;
-/// Index of r_1x; ball i (0-based) occupies `BALLS + 2i` and `BALLS + 2i + 1`.
-pub const BALLS: usize = 6;
 
 /// An RIS array model: ẋ = f(x, ü_g).
 pub trait Model: Send + Sync {
@@ -87,8 +78,18 @@ impl<M: Model + ?Sized> Model for &M {
     }
 }
 
-/// The N for which ris-core ships compiled models.
+/// The N for which ris-core ships compiled models (with the `compiled-models` feature).
 pub const COMPILED_CABINETS: [usize; 4] = [1, 2, 4, 8];
+
+/// The N for which this build of ris-core has compiled models: [`COMPILED_CABINETS`] with
+/// the `compiled-models` feature, none without it.
+pub fn compiled_cabinets() -> &'static [usize] {
+    if cfg!(feature = "compiled-models") {
+        &COMPILED_CABINETS
+    } else {
+        &[]
+    }
+}
 
 /// Which code a compiled model's rhs and state Jacobian run: its bearing template in AVX2
 /// lanes (four bearings at a time), or the scalar code. Ordered: each level needs the CPU
@@ -166,28 +167,10 @@ pub trait ModelVisitor {
     fn visit<M: Model>(self, model: &M) -> Self::Output;
 }
 
-/// Builds the chosen model of `sys` and hands it to `v`.
+/// Builds the chosen model of `sys` ([`AnyModel::with_choice`]) and hands it, as its own
+/// type, to `v`.
 pub fn with_model<V: ModelVisitor>(sys: &System, choice: ModelChoice, v: V) -> Result<V::Output> {
-    use compiled::{Compiled1, Compiled2, Compiled4, Compiled8};
-    let has_compiled = COMPILED_CABINETS.contains(&sys.cabinets);
-    if choice == ModelChoice::Generic || (choice == ModelChoice::Auto && !has_compiled) {
-        return Ok(v.visit(&GenericModel::new(sys)?));
-    }
-    Ok(match sys.cabinets {
-        1 => v.visit(&Compiled1::new(sys)?),
-        2 => v.visit(&Compiled2::new(sys)?),
-        4 => v.visit(&Compiled4::new(sys)?),
-        8 => v.visit(&Compiled8::new(sys)?),
-        n => {
-            return Err(Error::invalid(
-                "model",
-                format!(
-                    "no compiled model for N = {n} (ris ships N = 1, 2, 4, 8); use the generic model, \
-                     or generate one with ris_macros::ris_model!"
-                ),
-            ));
-        }
-    })
+    Ok(AnyModel::with_choice(sys, choice)?.visit(v))
 }
 
 /// A model driven by a ground motion: the ODE problem the integrators solve.
@@ -239,14 +222,9 @@ impl<M: Model, G: GroundMotion> OdeProblem for Forced<M, G> {
 pub fn kink_functions(g: &Geometry, y: &[f64], out: &mut [f64]) {
     let [r1, ro] = g.bowl.kinks();
     let (r1s, ros) = (r1 * r1, ro * ro);
-    let (s, c) = y[THETA].sin_cos();
+    let rot = Rotation::of_state(y);
     for i in 0..g.bearings {
-        let xi = g.xi[i];
-        let r = [y[BALLS + 2 * i], y[BALLS + 2 * i + 1]];
-        let q = [
-            y[UX] + (c - 1.0) * xi[0] - s * xi[1] - r[0],
-            y[UY] + s * xi[0] + (c - 1.0) * xi[1] - r[1],
-        ];
+        let (r, q) = ball_and_contact(y, &rot, i, g.xi[i]);
         let rr = r[0] * r[0] + r[1] * r[1];
         let qq = q[0] * q[0] + q[1] * q[1];
         out[4 * i] = rr - r1s;
@@ -296,12 +274,7 @@ pub fn kink_function(g: &Geometry, y: &[f64], k: usize) -> f64 {
     let rho = if k % 4 < 2 {
         r[0] * r[0] + r[1] * r[1]
     } else {
-        let (s, c) = y[THETA].sin_cos();
-        let xi = g.xi[i];
-        let q = [
-            y[UX] + (c - 1.0) * xi[0] - s * xi[1] - r[0],
-            y[UY] + s * xi[0] + (c - 1.0) * xi[1] - r[1],
-        ];
+        let (_, q) = ball_and_contact(y, &Rotation::of_state(y), i, g.xi[i]);
         q[0] * q[0] + q[1] * q[1]
     };
     let edge = if k.is_multiple_of(2) { r1 } else { ro };

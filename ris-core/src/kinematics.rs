@@ -1,0 +1,96 @@
+//! The array's kinematics (Section 2): the rotation R_θ of the platform, and for bearing i
+//! with plan position ξ_i the displacement across it, p_i = u + (R_θ − I) ξ_i, and the
+//! ball's position relative to its upper bowl, q_i = p_i − r_i.
+//!
+//! Every implementation written by hand (the generic model, the responses, the kink
+//! functions) computes them here, in one order of operations, over `f64` or dual numbers.
+
+use crate::real::Real;
+use crate::state::{BALLS, THETA, UX, UY};
+
+/// The platform's rotation R_θ, held as (sin θ, cos θ).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rotation<S> {
+    /// sin θ.
+    pub sin: S,
+    /// cos θ.
+    pub cos: S,
+}
+
+impl Rotation<f64> {
+    /// R_θ of the state `x`.
+    #[inline]
+    pub fn of_state(x: &[f64]) -> Self {
+        let (sin, cos) = x[THETA].sin_cos();
+        Self { sin, cos }
+    }
+}
+
+impl<S: Real> Rotation<S> {
+    /// R_θ from sin θ and cos θ.
+    #[inline]
+    pub fn new(sin: S, cos: S) -> Self {
+        Self { sin, cos }
+    }
+
+    /// R_θ v.
+    #[inline]
+    pub fn apply(&self, v: [f64; 2]) -> [S; 2] {
+        [
+            self.cos * v[0] - self.sin * v[1],
+            self.sin * v[0] + self.cos * v[1],
+        ]
+    }
+
+    /// p = u + (R_θ − I) ξ: the displacement across the bearing at ξ.
+    #[inline]
+    pub fn bearing_displacement(&self, u: [S; 2], xi: [f64; 2]) -> [S; 2] {
+        [
+            u[0] + (self.cos - 1.0) * xi[0] - self.sin * xi[1],
+            u[1] + self.sin * xi[0] + (self.cos - 1.0) * xi[1],
+        ]
+    }
+}
+
+/// q = p − r: the ball's position relative to the upper bowl's centre.
+#[inline]
+pub fn upper_contact<S: Real>(p: [S; 2], r: [S; 2]) -> [S; 2] {
+    [p[0] - r[0], p[1] - r[1]]
+}
+
+/// p_i of the state `x` for the bearing at `xi`, given R_θ.
+#[inline]
+pub fn bearing_displacement(x: &[f64], rot: &Rotation<f64>, xi: [f64; 2]) -> [f64; 2] {
+    rot.bearing_displacement([x[UX], x[UY]], xi)
+}
+
+/// r_i and q_i of bearing `i` (at `xi`) of the state `x`, given R_θ.
+#[inline]
+pub fn ball_and_contact(
+    x: &[f64],
+    rot: &Rotation<f64>,
+    i: usize,
+    xi: [f64; 2],
+) -> ([f64; 2], [f64; 2]) {
+    let r = [x[BALLS + 2 * i], x[BALLS + 2 * i + 1]];
+    (r, upper_contact(bearing_displacement(x, rot, xi), r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_rotation_about_the_origin_moves_a_corner_bearing_along_its_tangent() {
+        let theta = 1e-3_f64;
+        let rot = Rotation::new(theta.sin(), theta.cos());
+        let xi = [0.6, -0.3];
+        let p = rot.bearing_displacement([0.0, 0.0], xi);
+        // (R − I) ξ ≈ θ D ξ = θ (−ξ_y, ξ_x) for small θ
+        assert!((p[0] - theta * 0.3).abs() < 1e-6 * theta);
+        assert!((p[1] - theta * 0.6).abs() < 1e-6 * theta);
+        let r = rot.apply(xi);
+        assert!(((r[0] - xi[0]) - p[0]).abs() < 1e-15);
+        assert_eq!(upper_contact([1.0, 2.0], [0.25, 0.5]), [0.75, 1.5]);
+    }
+}

@@ -1,0 +1,142 @@
+//! [`AnyModel`]: the model of a system, compiled where ris ships one for its N and generic
+//! otherwise, behind one type.
+
+#[cfg(feature = "compiled-models")]
+use super::compiled::{Compiled1, Compiled2, Compiled4, Compiled8};
+use super::{GenericModel, Model, ModelChoice, ModelVisitor, compiled_cabinets};
+use crate::error::{Error, Result};
+use crate::geometry::Geometry;
+use crate::response::Energy;
+use crate::system::System;
+use nalgebra::DMatrix;
+
+/// The model of a system: the compiled model where ris ships one for its N (with the
+/// `compiled-models` feature, on by default), the generic reference model otherwise.
+///
+/// ```
+/// use ris_core::{AnyModel, Model, System};
+///
+/// let model = AnyModel::new(&System::with_cabinets(3))?;
+/// assert_eq!(model.name(), "generic"); // ris ships N = 1, 2, 4, 8 compiled
+/// # Ok::<(), ris_core::Error>(())
+/// ```
+#[derive(Clone, Debug)]
+#[non_exhaustive]
+// a model is built once per run and then borrowed: its size costs nothing, and boxing the
+// compiled models would put a pointer between every rhs call and its parameters
+#[allow(clippy::large_enum_variant)]
+pub enum AnyModel {
+    /// The generic reference model.
+    Generic(GenericModel),
+    /// The compiled one-cabinet model.
+    #[cfg(feature = "compiled-models")]
+    Compiled1(Compiled1),
+    /// The compiled two-cabinet model.
+    #[cfg(feature = "compiled-models")]
+    Compiled2(Compiled2),
+    /// The compiled four-cabinet model.
+    #[cfg(feature = "compiled-models")]
+    Compiled4(Compiled4),
+    /// The compiled eight-cabinet model.
+    #[cfg(feature = "compiled-models")]
+    Compiled8(Compiled8),
+}
+
+/// Calls `$body` with `$m` bound to the model inside `$self`, whatever its type.
+macro_rules! dispatch {
+    ($self:expr, $m:ident => $body:expr) => {
+        match $self {
+            AnyModel::Generic($m) => $body,
+            #[cfg(feature = "compiled-models")]
+            AnyModel::Compiled1($m) => $body,
+            #[cfg(feature = "compiled-models")]
+            AnyModel::Compiled2($m) => $body,
+            #[cfg(feature = "compiled-models")]
+            AnyModel::Compiled4($m) => $body,
+            #[cfg(feature = "compiled-models")]
+            AnyModel::Compiled8($m) => $body,
+        }
+    };
+}
+
+impl AnyModel {
+    /// The compiled model of `sys` where ris ships one for its N, else the generic one.
+    pub fn new(sys: &System) -> Result<Self> {
+        Self::with_choice(sys, ModelChoice::Auto)
+    }
+
+    /// The model `choice` asks for; [`ModelChoice::Compiled`] is an error (naming `model`)
+    /// when ris ships no compiled model for N.
+    pub fn with_choice(sys: &System, choice: ModelChoice) -> Result<Self> {
+        let has_compiled = compiled_cabinets().contains(&sys.cabinets);
+        if choice == ModelChoice::Generic || (choice == ModelChoice::Auto && !has_compiled) {
+            return Ok(Self::Generic(GenericModel::new(sys)?));
+        }
+        Self::compiled(sys)
+    }
+
+    /// The compiled model for `sys`'s N.
+    fn compiled(sys: &System) -> Result<Self> {
+        match sys.cabinets {
+            #[cfg(feature = "compiled-models")]
+            1 => Ok(Self::Compiled1(Compiled1::new(sys)?)),
+            #[cfg(feature = "compiled-models")]
+            2 => Ok(Self::Compiled2(Compiled2::new(sys)?)),
+            #[cfg(feature = "compiled-models")]
+            4 => Ok(Self::Compiled4(Compiled4::new(sys)?)),
+            #[cfg(feature = "compiled-models")]
+            8 => Ok(Self::Compiled8(Compiled8::new(sys)?)),
+            n => Err(no_compiled_model(n)),
+        }
+    }
+
+    /// Hands the model inside, as its own type, to `v` (static dispatch, so that the code
+    /// `v` runs is compiled for that model).
+    pub fn visit<V: ModelVisitor>(&self, v: V) -> V::Output {
+        dispatch!(self, m => v.visit(m))
+    }
+}
+
+/// The error for a compiled model that ris does not ship.
+fn no_compiled_model(n: usize) -> Error {
+    let shipped = compiled_cabinets();
+    let which = if shipped.is_empty() {
+        "ris-core was built without its compiled models (the `compiled-models` feature)".to_string()
+    } else {
+        format!("ris ships N = {shipped:?}")
+    };
+    Error::invalid(
+        "model",
+        format!(
+            "no compiled model for N = {n} ({which}); use the generic model, or generate one with ris_core::ris_model!"
+        ),
+    )
+}
+
+impl Model for AnyModel {
+    fn name(&self) -> &'static str {
+        dispatch!(self, m => m.name())
+    }
+    fn geometry(&self) -> &Geometry {
+        dispatch!(self, m => m.geometry())
+    }
+    fn n_states(&self) -> usize {
+        dispatch!(self, m => m.n_states())
+    }
+    #[inline]
+    fn rhs(&self, x: &[f64], ag: [f64; 2], dx: &mut [f64]) {
+        dispatch!(self, m => m.rhs(x, ag, dx))
+    }
+    fn jacobian(&self, x: &[f64], ag: [f64; 2], jac: &mut DMatrix<f64>) -> bool {
+        dispatch!(self, m => m.jacobian(x, ag, jac))
+    }
+    fn param_jacobian(&self, x: &[f64], ag: [f64; 2], out: &mut DMatrix<f64>) -> bool {
+        dispatch!(self, m => m.param_jacobian(x, ag, out))
+    }
+    fn param_names(&self) -> &'static [&'static str] {
+        dispatch!(self, m => m.param_names())
+    }
+    fn energy(&self, x: &[f64]) -> Energy {
+        dispatch!(self, m => m.energy(x))
+    }
+}
