@@ -2,8 +2,9 @@
 //! (h1 and h2 at 5% damping, RotD50 at 2% and 5%), with pyrotd's tolerance of 5%.
 //!
 //! The records are public but not shipped with ris: the test reads them from
-//! `$RIS_RECORDS` (default `../shared/records`) and is ignored by default. Run it with
-//! `cargo test --test peer_spectra -- --ignored`.
+//! the directory `$RIS_RECORDS` (the PEER files `RSN8883_*.AT2` and the flatfile extract)
+//! and is ignored by default. Run it with
+//! `RIS_RECORDS=/path/to/records cargo test --test peer_spectra -- --ignored`.
 
 use ris_core::record::Record;
 use ris_core::spectrum::{rotd50, spectrum_of};
@@ -13,9 +14,7 @@ use std::path::PathBuf;
 fn records_dir() -> PathBuf {
     std::env::var("RIS_RECORDS")
         .map(PathBuf::from)
-        .unwrap_or_else(|_| {
-            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/records"))
-        })
+        .expect("RIS_RECORDS: the directory holding the PEER records")
 }
 
 fn gunzip(path: &PathBuf) -> String {

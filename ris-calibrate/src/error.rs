@@ -3,6 +3,7 @@
 /// What can go wrong in calibration. Solver outcomes (converged, stalled, out of
 /// iterations) are a [`crate::Status`], not errors.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// From the model, the integrators or the record readers.
     #[error(transparent)]

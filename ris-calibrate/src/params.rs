@@ -272,14 +272,10 @@ pub fn chain(sys: &System, params: &[Param]) -> Result<nalgebra::DMatrix<f64>> {
                 m[(3, k)] = 1.0
             }
             Kind::DampingScale => {
-                for i in 0..n {
-                    // c_i = scale × base_i
-                    let base = match d.model {
-                        DampingModel::Eq14 => d.law.coefficient(g.bearing_mass[i]),
-                        DampingModel::PerBearing => d.per_bearing_ns_per_m[i],
-                        DampingModel::None => 0.0,
-                    };
-                    m[(4 + i, k)] = base;
+                // c_i = scale × base_i
+                let base = sys.unscaled_damping_coefficients(&g.bearing_mass);
+                for (i, b) in base.into_iter().enumerate().take(n) {
+                    m[(4 + i, k)] = b;
                 }
             }
             Kind::DampingLaw(c) => {

@@ -1,4 +1,4 @@
-//! Synthetic free-response records: the MODEL-NOTES table pulse through a model with known
+//! Synthetic free-response records: the table pulse of Section 3.2 through a model with known
 //! parameters, sampled like a test rig, with sensor noise.
 
 use crate::error::{Error, Result};
@@ -34,7 +34,7 @@ pub struct SynthSpec {
     /// 20 ms half-sine spans five samples, so the two inputs differ and the fit is biased.
     /// `false` makes the logged input the truth, as a test rig's controller log is.
     pub analytic_input: bool,
-    /// The table's coasting velocity V (m/s) (default 0.75, the MODEL-NOTES pulse; a
+    /// The table's coasting velocity V (m/s) (default 0.75, the pulse of Section 3.2; a
     /// larger pulse drives the balls onto the lip).
     pub pulse_velocity_m_s: f64,
     /// Seed of the noise.

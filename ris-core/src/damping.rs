@@ -1,6 +1,6 @@
 //! Viscous damping of the balls: the mass-dependent law of Eq. (14) and its variants.
 //!
-//! The damping force on ball i is $\mathbf f_i^d = c_i\,\dot{\mathbf r}_i$ (MODEL-NOTES:
+//! The damping force on ball i is $\mathbf f_i^d = c_i\,\dot{\mathbf r}_i$ (docs/model.md:
 //! the paper's Section 2.4 prints $c_i\mathbf r_i$; the force acts on the ball velocity).
 //! Eq. (14) gives $c_i$ in N·s/m from the bearing's allocated mass $m_i = m\,b_i$ in kg:
 //! $$c_i = \begin{cases} q\,(4m_i)^2 + l\,(4m_i), & m_i \le m_b \\ a\,m_i + c_0, & m_i > m_b
@@ -64,6 +64,7 @@ impl DampingLaw {
 /// How the per-bearing damping coefficients are chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum DampingModel {
     /// Eq. (14) from each bearing's mass, times `scale`.
     #[default]

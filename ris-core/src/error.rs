@@ -5,6 +5,7 @@ use std::path::PathBuf;
 /// Everything that can go wrong in ris-core. Solver outcomes that are not failures
 /// (a converged fit, a stiffness switch) are status values, not errors.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A file could not be read or written.
     #[error("{}: {reason}", path.display())]

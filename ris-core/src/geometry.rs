@@ -1,7 +1,7 @@
 //! The geometry and mass distribution derived from a [`System`]: bowl centres ξ_i, the
 //! weights a_1..a_4 (Eq. 6) and b_i (Eq. 8), bearing masses m_i, damping c_i (Eq. 14),
 //! the total mass M, its eccentricity e, the inertia I_O (Eq. 16), the cabinets' output
-//! points s_j and the permissible rotation θ_o (Eq. 21, MODEL-NOTES reading).
+//! points s_j and the permissible rotation θ_o (Eq. 21, as docs/model.md reads it).
 
 use crate::bowl::Bowl;
 use crate::error::Result;
@@ -45,7 +45,7 @@ pub struct Geometry {
     pub inertia_o: f64,
     /// s_j, where cabinet j's acceleration is evaluated (top-frame, m).
     pub output_points: Vec<[f64; 2]>,
-    /// θ_o = atan(2 r_o / max{l_y/2, N l_x/2}) (rad): the MODEL-NOTES reading of Eq. (21).
+    /// θ_o = atan(2 r_o / max{l_y/2, N l_x/2}) (rad): Eq. (21) as docs/model.md reads it.
     pub theta_o: f64,
     /// The bowls.
     pub bowl: Bowl,
@@ -120,7 +120,7 @@ impl Geometry {
         6 + 2 * self.bearings
     }
 
-    /// I_G = I_O − M|e|², the inertia about the centre of mass (MODEL-NOTES erratum to Eq. 4).
+    /// I_G = I_O − M|e|², the inertia about the centre of mass (docs/model.md, erratum to Eq. 4).
     pub fn inertia_g(&self) -> f64 {
         self.inertia_o - self.total_mass * (self.e[0] * self.e[0] + self.e[1] * self.e[1])
     }

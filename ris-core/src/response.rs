@@ -160,6 +160,7 @@ impl Peaks {
 /// How the peaks' samples get the platform's accelerations.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum PeakSampling {
     /// From the derivative of the integrator's interpolant (six platform components per
     /// sample: cheap).
@@ -190,6 +191,14 @@ impl PeakSampling {
             PeakSampling::Model => "model",
         }
     }
+
+    /// What the accelerations are computed from, in words.
+    pub fn source(&self) -> &'static str {
+        match self {
+            PeakSampling::Dense => "interpolant and its derivative",
+            PeakSampling::Model => "interpolated state and the model's rhs",
+        }
+    }
 }
 
 /// Tracks the peaks over the dense output: at every step end and on a fixed grid of
@@ -217,7 +226,7 @@ pub struct PeakTracker<'a, M: Model, Gm: GroundMotion> {
 }
 
 impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
-    /// A tracker sampling at least every `interval` seconds (MODEL-NOTES: at most 1 ms).
+    /// A tracker sampling at least every `interval` seconds (docs/model.md: at most 1 ms).
     pub fn new(model: &'a M, ground: &'a Gm, interval: f64, sampling: PeakSampling) -> Self {
         let n = model.n_states();
         let g = model.geometry();
@@ -678,14 +687,16 @@ pub fn half_cycles(t: &[f64], y: &[f64], min_swing: f64) -> Vec<HalfCycle> {
             (0.0, b)
         };
         let e = (t[k] + dt, v);
-        match ext.last() {
-            Some(&(_, pv)) if (pv - v).abs() < min_swing => {
-                // a ripple: keep the more extreme of the two
-                if (is_max && v > pv) || (is_min && v < pv) {
-                    *ext.last_mut().unwrap() = e;
-                }
-            }
-            _ => ext.push(e),
+        let ripple = ext
+            .last()
+            .is_some_and(|&(_, pv)| (pv - v).abs() < min_swing);
+        if !ripple {
+            ext.push(e);
+        } else if let Some(last) = ext.last_mut()
+            && ((is_max && v > last.1) || (is_min && v < last.1))
+        {
+            // a ripple: keep the more extreme of the two
+            *last = e;
         }
     }
     ext.windows(2)

@@ -16,6 +16,7 @@ use std::time::Instant;
 /// The integration methods available.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Default)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Method {
     /// Dormand–Prince 5(4) (explicit; the ode45 equivalent).
     #[default]

@@ -13,6 +13,7 @@ pub const G: f64 = 9.81;
 /// Where each cabinet's total acceleration (Eq. 17) is evaluated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum OutputPoint {
     /// The centroid of the cabinet's footprint, s_j = (x_j + l_x/2, 0).
     #[default]
@@ -34,6 +35,7 @@ impl OutputPoint {
 /// The lip model, as written in the TOML file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum LipKind {
     /// η' = s + s_o (r − r_o) beyond r_o (the paper's).
     #[default]
@@ -359,18 +361,26 @@ impl System {
     }
 
     /// Each bearing's damping coefficient c_i (N·s/m) for the bearing masses `bearing_mass`
-    /// ([`System::bearing_masses`]): Eq. (14), the per-bearing values or none, times the
-    /// damping scale.
+    /// ([`System::bearing_masses`]): the damping scale times
+    /// [`System::unscaled_damping_coefficients`].
     pub fn damping_coefficients(&self, bearing_mass: &[f64]) -> Vec<f64> {
+        let scale = self.damping.scale;
+        self.unscaled_damping_coefficients(bearing_mass)
+            .into_iter()
+            .map(|c| scale * c)
+            .collect()
+    }
+
+    /// Each bearing's damping coefficient before the damping scale (N·s/m): Eq. (14) at its
+    /// mass, the per-bearing values, or none.
+    pub fn unscaled_damping_coefficients(&self, bearing_mass: &[f64]) -> Vec<f64> {
         let d = &self.damping;
         match d.model {
             DampingModel::Eq14 => bearing_mass
                 .iter()
-                .map(|mi| d.scale * d.law.coefficient(*mi))
+                .map(|mi| d.law.coefficient(*mi))
                 .collect(),
-            DampingModel::PerBearing => {
-                d.per_bearing_ns_per_m.iter().map(|c| d.scale * c).collect()
-            }
+            DampingModel::PerBearing => d.per_bearing_ns_per_m.clone(),
             DampingModel::None => vec![0.0; bearing_mass.len()],
         }
     }

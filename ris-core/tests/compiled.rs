@@ -277,6 +277,7 @@ fn parameter_jacobian_agrees_with_differences() {
                         3 => match lip {
                             LipKind::Linear => s.bowl.lip_slope += h,
                             LipKind::Hertz => s.bowl.hertz_k += h,
+                            other => unreachable!("no lip stiffness for {other:?}"),
                         },
                         _ => {
                             let g = ris_core::Geometry::new(&s).unwrap();

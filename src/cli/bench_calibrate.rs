@@ -211,7 +211,7 @@ type Signal1<'a> = Box<dyn Fn(f64) -> f64 + 'a>;
 
 /// The velocity each interpolant of a pulse's samples keeps: the error at 0.3 s (after
 /// the pulse, before the half-sine's stop) and its largest magnitude on the way, relative
-/// to the velocity change (Simpson's rule, 64 panels per sample), for the MODEL-NOTES
+/// to the velocity change (Simpson's rule, 64 panels per sample), for the Section 3.2
 /// pulse (20 ms half-sines with corners) and smooth (C∞) bumps of 40 and 80 ms.
 fn interpolation_table() -> Result<serde_json::Value> {
     use ris_core::record::{Interpolated, Interpolation, Record, Signal, TablePulse};
@@ -231,7 +231,7 @@ fn interpolation_table() -> Result<serde_json::Value> {
     };
     let signals: Vec<(&str, Signal1<'_>)> = vec![
         (
-            "half-sine pulse (MODEL-NOTES)",
+            "half-sine pulse (Section 3.2)",
             Box::new(|t| pulse.sample(t)[0]),
         ),
         ("smooth bump, 40 ms", Box::new(bump(0.04))),

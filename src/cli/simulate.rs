@@ -227,10 +227,7 @@ impl<S: Signal> Run<'_, S> {
             "atol": a.tol.atol,
             "peak_sampling": format!(
                 "{} at every step end and every {} s",
-                match a.peaks {
-                    ris_core::response::PeakSampling::Dense => "interpolant and its derivative",
-                    ris_core::response::PeakSampling::Model => "interpolated state and the model's rhs",
-                },
+                a.peaks.source(),
                 a.peak_dt
             ),
             "wall_s": result.wall_s,

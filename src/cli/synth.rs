@@ -14,7 +14,7 @@ pub enum Command {
     /// A spectrum-compatible synthetic floor motion (SIMQKE-style), scaled so that the
     /// paper's array first impacts at a chosen scaling; writes the CSV and a JSON sidecar.
     Floor(FloorArgs),
-    /// A free-response test record (the MODEL-NOTES table pulse) with known parameters,
+    /// A free-response test record (the table pulse of Section 3.2) with known parameters,
     /// sampled like a test rig, with sensor noise; writes the CSV and a JSON sidecar.
     FreeResponse(FreeArgs),
 }
@@ -117,7 +117,7 @@ fn free_response(a: FreeArgs) -> Result<()> {
     let command = format!("ris {}", args.join(" "));
     let comments = vec![
         format!(
-            "SYNTHETIC free-response record made by ris (the MODEL-NOTES table pulse: at t = 0.1 s a 20 ms half-sine to {v} m/s, 0.18 s coasting, a 20 ms half-sine stop; {d} m).",
+            "SYNTHETIC free-response record made by ris (the table pulse of Section 3.2: at t = 0.1 s a 20 ms half-sine to {v} m/s, 0.18 s coasting, a 20 ms half-sine stop; {d} m).",
             v = a.pulse_velocity,
             d = a.pulse_velocity * 0.2
         ),

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Independent reference implementation of the multi-unit RIS array model.
 
-Derived from the paper (Sections 2-4, Eqs. 1-21) and /work/shared/MODEL-NOTES.md only.
+Derived from the paper (Sections 2-4, Eqs. 1-21) and the conventions and errata of docs/model.md only.
 Plain Python floats; the 3x3 system of Eq. (11) is solved by Gaussian elimination with
 partial pivoting.
 
@@ -197,7 +197,7 @@ class Model:
         return out
 
     def theta_o(self):
-        """MODEL-NOTES reading of Eq. (21)."""
+        """The reading (docs/model.md) of Eq. (21)."""
         p = self.p
         return math.atan(2 * p["r_o"] / max(p["l_y"] / 2, self.N * p["l_x"] / 2))
 

@@ -41,6 +41,7 @@ use std::sync::Arc;
 /// Where the residual Jacobian comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum JacobianSource {
     /// Forward sensitivity equations with the generated Jacobians.
     Sensitivity,
@@ -51,6 +52,7 @@ pub enum JacobianSource {
 /// How a fit ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Status {
     /// The relative offset fell to the tolerance (or below the floor, with a trial step
     /// that did not lower the cost): the estimates are at the minimum to a small fraction
@@ -66,6 +68,7 @@ pub enum Status {
 /// Where the fit starts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum StartFrom {
     /// The slope read from the record's half periods and the damping scale from a line
     /// search over its first cycles (where those are fitted); the rest from the system.

@@ -35,8 +35,15 @@ pub trait Model: Send + Sync {
         self.geometry().n_states()
     }
     /// ẋ = f(x, ü_g) into `dx`, with ü_g in m/s². Must not allocate.
+    ///
+    /// # Panics
+    ///
+    /// When `x` or `dx` is not [`Model::n_states`] long: the compiled models convert both
+    /// slices to fixed-size arrays (their `rhs_fixed` takes `&[f64; N_STATES]` and cannot
+    /// panic), the generic model indexes them. [`crate::state::State::new`] checks a slice.
     fn rhs(&self, x: &[f64], ag: [f64; 2], dx: &mut [f64]);
-    /// ∂f/∂x into `jac` (n × n); returns false if the model has no Jacobian.
+    /// ∂f/∂x into `jac` (n × n); returns false if the model has no Jacobian. Panics as
+    /// [`Model::rhs`] does when `x` or `jac` has the wrong size.
     fn jacobian(&self, _x: &[f64], _ag: [f64; 2], _jac: &mut DMatrix<f64>) -> bool {
         false
     }
@@ -134,6 +141,7 @@ impl LaneCode {
 
 /// Which implementation of the model to use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[non_exhaustive]
 pub enum ModelChoice {
     /// The compiled model when one exists for N, else the generic one.
     #[default]

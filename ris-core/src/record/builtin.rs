@@ -9,6 +9,7 @@ pub const SURROGATE_CSV: &str = include_str!("../../../data/surrogate_floor.csv"
 /// The built-in surrogate floor motion (a stand-in for the paper's VERTEQ-II, which is not
 /// public), named "surrogate_floor.csv".
 pub fn surrogate() -> Record {
+    // the embedded text is fixed at build time and parsed by this module's test
     csv::parse(SURROGATE_CSV, "surrogate_floor.csv").expect("the embedded surrogate record parses")
 }
 

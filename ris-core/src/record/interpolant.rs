@@ -379,7 +379,7 @@ mod tests {
             let e = 1.0 + x - 2.0 * x * x + 0.5 * x * x * x;
             assert!((c.sample(x)[0] - e).abs() < 1e-11, "{x}");
         }
-        // the MODEL-NOTES pulse at 1 kHz: its corners fall on samples
+        // the free-response pulse at 1 kHz: its corners fall on samples
         let lin = Interpolated::new(pulse_record(1000.0), Interpolation::Linear);
         let cub = Interpolated::new(pulse_record(1000.0), Interpolation::Cubic);
         let (el, ec) = (velocity_error(&lin, 1000.0), velocity_error(&cub, 1000.0));

@@ -2,7 +2,7 @@
 //! the scaled, rotated excitation the models see.
 //!
 //! A uniaxial record ü_g(t) at incidence α loads the array with
-//! (ü_g cos α, ü_g sin α) (MODEL-NOTES: 0° is side-to-side X, 90° front-to-back Y); a
+//! (ü_g cos α, ü_g sin α) (docs/model.md: 0° is side-to-side X, 90° front-to-back Y); a
 //! biaxial record (ü_gx, ü_gy) is rotated by α. Between samples the record is linear;
 //! after its last sample it is zero.
 

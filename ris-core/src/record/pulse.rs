@@ -1,4 +1,4 @@
-//! The free-response test's table motion (MODEL-NOTES, Section 3.2): at t = 0.1 s a 20 ms
+//! The free-response test's table motion (Section 3.2; docs/model.md): at t = 0.1 s a 20 ms
 //! half-sine acceleration pulse brings the table to 0.75 m/s; it coasts 0.18 s; a 20 ms
 //! half-sine pulse stops it. Each pulse covers V·τ/2, so the table moves 0.15 m in all.
 //! The pulse acts along X; [`super::Excitation`]'s angle points it (90° = Y).
@@ -20,7 +20,7 @@ pub struct TablePulse {
 }
 
 impl Default for TablePulse {
-    /// The MODEL-NOTES pulse: start 0.1 s, V = 0.75 m/s, τ = 20 ms, coast 0.18 s.
+    /// The free-response test's pulse: start 0.1 s, V = 0.75 m/s, τ = 20 ms, coast 0.18 s.
     fn default() -> Self {
         Self::new(0.1, 0.75, 0.02, 0.18)
     }
@@ -101,7 +101,7 @@ impl Signal for TablePulse {
         self.breakpoints[3]
     }
     fn name(&self) -> &str {
-        "free-response table pulse (MODEL-NOTES: 0.75 m/s, 2 x 20 ms half-sines, 0.15 m)"
+        "free-response table pulse (Section 3.2: 0.75 m/s, 2 x 20 ms half-sines, 0.15 m)"
     }
 }
 
