@@ -25,6 +25,9 @@
 // generated models name this crate `::ris_core`, inside it as outside
 extern crate self as ris_core;
 
+// the generated code's contract with this crate (`ris_model!`), not public API
+#[doc(hidden)]
+pub mod __private;
 pub mod bowl;
 pub mod damping;
 pub mod error;

@@ -393,11 +393,11 @@ fn dispatched(
     let lanes_avx512 = format_ident!("{base}_lanes_avx512");
     let (check, call, avx2_doc, avx2_fn) = if lanes {
         (
-            quote!(self.simd != ::ris_core::model::LaneCode::Portable),
+            quote!(self.simd != ::ris_core::__private::LaneCode::Portable),
             quote! {
                 // SAFETY: the CPU has the callee's features (checked in `new`)
                 match self.simd {
-                    ::ris_core::model::LaneCode::Avx512 => unsafe { self.#lanes_avx512(x, ag, #out) },
+                    ::ris_core::__private::LaneCode::Avx512 => unsafe { self.#lanes_avx512(x, ag, #out) },
                     _ => unsafe { self.#lanes_fn(x, ag, #out) },
                 }
             },
@@ -428,7 +428,7 @@ fn dispatched(
         ///
         #[doc = #avx2_doc]
         #[allow(unsafe_code)]
-        pub fn #fixed(&self, x: &[f64; #ns], ag: [f64; 2], m: &mut ::ris_core::nalgebra::DMatrix<f64>) {
+        pub fn #fixed(&self, x: &[f64; #ns], ag: [f64; 2], m: &mut ::ris_core::__private::DMatrix<f64>) {
             assert_eq!(m.shape(), (#ns, #cols), #shape_msg);
             let #out: &mut [f64; #ns * #cols] = m.as_mut_slice().try_into().expect(#shape_msg);
             #[cfg(target_arch = "x86_64")]
@@ -619,7 +619,7 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
         let f: Vec<TokenStream> = forcing.iter().map(|id| v(*id)).collect();
         let (f0, f1, f2) = (&f[0], &f[1], &f[2]);
         quote! {
-            let lu = ::ris_core::linalg::Spd3::factor([[#m00, #m01, #m02], [#m01, #m11, #m12], [#m02, #m12, #m22]]);
+            let lu = ::ris_core::__private::Spd3::factor([[#m00, #m01, #m02], [#m01, #m11, #m12], [#m02, #m12, #m22]]);
             let acc = lu.solve([#f0, #f1, #f2]);
         }
     };
@@ -743,7 +743,7 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
         );
         quote! {
             if sys.balls.mass_kg > 0.0 {
-                return Err(::ris_core::Error::invalid("balls.mass_kg", #msg));
+                return Err(::ris_core::__private::Error::invalid("balls.mass_kg", #msg));
             }
         }
     };
@@ -804,12 +804,12 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
         #[doc = #doc]
         #[derive(Clone, Debug)]
         #vis struct #name {
-            geom: ::ris_core::Geometry,
-            kern: ::ris_core::bowl::BowlKernel,
+            geom: ::ris_core::__private::Geometry,
+            kern: ::ris_core::__private::BowlKernel,
             params: [f64; #np],
             pre: [f64; #npre],
             lanes: #lane_field,
-            simd: ::ris_core::model::LaneCode,
+            simd: ::ris_core::__private::LaneCode,
         }
 
         #[allow(clippy::all, clippy::pedantic, clippy::nursery, unused_parens, unused_variables)]
@@ -830,14 +830,14 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             pub const EXPRESSION_NODES: usize = #graph_nodes;
 
             /// The model of `sys`, which must have N = #cabinets.
-            pub fn new(sys: &::ris_core::System) -> ::ris_core::Result<Self> {
+            pub fn new(sys: &::ris_core::__private::System) -> ::ris_core::__private::Result<Self> {
                 if sys.cabinets != #cabinets {
-                    return Err(::ris_core::Error::invalid(
+                    return Err(::ris_core::__private::Error::invalid(
                         "cabinets",
                         format!("{} is compiled for N = {}, the system has N = {}", stringify!(#name), #cabinets, sys.cabinets),
                     ));
                 }
-                let geom = ::ris_core::Geometry::new(sys)?;
+                let geom = ::ris_core::__private::Geometry::new(sys)?;
                 let mut params = [0.0f64; #np];
                 params[0] = sys.cabinet_mass_kg;
                 params[1] = sys.gravity_m_per_s2;
@@ -850,7 +850,7 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 let kern = geom.bowl.kernel();
                 let pre = Self::precompute(&params);
                 let lanes = Self::lanes(&params);
-                let simd = ::ris_core::model::LaneCode::detect();
+                let simd = ::ris_core::__private::LaneCode::detect();
                 Ok(Self { geom, kern, params, pre, lanes, simd })
             }
 
@@ -879,23 +879,23 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 {
                     // SAFETY: the CPU has the callee's features (checked in `new`)
                     match self.simd {
-                        ::ris_core::model::LaneCode::Avx512 => return unsafe { self.rhs_avx512(x, ag, dx) },
-                        ::ris_core::model::LaneCode::Avx2 => return unsafe { self.rhs_avx2(x, ag, dx) },
-                        ::ris_core::model::LaneCode::Portable => {}
+                        ::ris_core::__private::LaneCode::Avx512 => return unsafe { self.rhs_avx512(x, ag, dx) },
+                        ::ris_core::__private::LaneCode::Avx2 => return unsafe { self.rhs_avx2(x, ag, dx) },
+                        ::ris_core::__private::LaneCode::Portable => {}
                     }
                 }
                 self.rhs_portable(x, ag, dx);
             }
 
             /// Which code [`Self::rhs_fixed`] and [`Self::jacobian_fixed`] run on this CPU.
-            pub fn lane_code(&self) -> ::ris_core::model::LaneCode {
+            pub fn lane_code(&self) -> ::ris_core::__private::LaneCode {
                 self.simd
             }
 
             /// The model running `code` instead of the best this CPU has (for tests and
             /// benchmarks); `None` if the CPU lacks it.
-            pub fn with_lane_code(mut self, code: ::ris_core::model::LaneCode) -> Option<Self> {
-                if code > ::ris_core::model::LaneCode::detect() {
+            pub fn with_lane_code(mut self, code: ::ris_core::__private::LaneCode) -> Option<Self> {
+                if code > ::ris_core::__private::LaneCode::detect() {
                     return None;
                 }
                 self.simd = code;
@@ -931,11 +931,11 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
             }
         }
 
-        impl ::ris_core::Model for #name {
+        impl ::ris_core::__private::Model for #name {
             fn name(&self) -> &'static str {
                 #model_name
             }
-            fn geometry(&self) -> &::ris_core::Geometry {
+            fn geometry(&self) -> &::ris_core::__private::Geometry {
                 &self.geom
             }
             fn n_states(&self) -> usize {
@@ -947,20 +947,20 @@ pub fn generate(spec: &Spec, d: &mut Derived) -> (TokenStream, Sizes) {
                 let dx: &mut [f64; #ns] = dx.try_into().expect("state length");
                 self.rhs_fixed(x, ag, dx);
             }
-            fn jacobian(&self, x: &[f64], ag: [f64; 2], jac: &mut ::ris_core::nalgebra::DMatrix<f64>) -> bool {
+            fn jacobian(&self, x: &[f64], ag: [f64; 2], jac: &mut ::ris_core::__private::DMatrix<f64>) -> bool {
                 self.jacobian_fixed(x.try_into().expect("state length"), ag, jac);
                 true
             }
-            fn param_jacobian(&self, x: &[f64], ag: [f64; 2], out: &mut ::ris_core::nalgebra::DMatrix<f64>) -> bool {
+            fn param_jacobian(&self, x: &[f64], ag: [f64; 2], out: &mut ::ris_core::__private::DMatrix<f64>) -> bool {
                 self.param_jacobian_fixed(x.try_into().expect("state length"), ag, out);
                 true
             }
             fn param_names(&self) -> &'static [&'static str] {
                 &Self::PARAM_JACOBIAN_NAMES
             }
-            fn energy(&self, x: &[f64]) -> ::ris_core::response::Energy {
+            fn energy(&self, x: &[f64]) -> ::ris_core::__private::Energy {
                 let [kinetic, potential] = self.energy_fixed(x.try_into().expect("state length"));
-                ::ris_core::response::Energy { kinetic, potential }
+                ::ris_core::__private::Energy { kinetic, potential }
             }
         }
     };

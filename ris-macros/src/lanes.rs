@@ -674,7 +674,7 @@ pub fn generate(d: &mut Derived, ns: usize) -> LaneCode {
         let (m00, m01, m02, m11, m12, m22) = (&tot[0], &tot[1], &tot[2], &tot[3], &tot[4], &tot[5]);
         let (f0, f1, f2) = (&tot[6], &tot[7], &tot[8]);
         quote! {
-            let lu = ::ris_core::linalg::Spd3::factor([[#m00, #m01, #m02], [#m01, #m11, #m12], [#m02, #m12, #m22]]);
+            let lu = ::ris_core::__private::Spd3::factor([[#m00, #m01, #m02], [#m01, #m11, #m12], [#m02, #m12, #m22]]);
             let acc = lu.solve([#f0, #f1, #f2]);
         }
     };

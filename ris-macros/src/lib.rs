@@ -45,3 +45,35 @@ pub fn ris_model(input: TokenStream) -> TokenStream {
     });
     codegen::generate(&spec, &mut derived).0.into()
 }
+
+#[cfg(test)]
+mod dump {
+    #[test]
+    #[ignore]
+    fn dump_expansions() {
+        let tag = std::env::var("RIS_DUMP_TAG").unwrap();
+        for (n, bi) in [
+            (1, false),
+            (2, false),
+            (4, false),
+            (8, false),
+            (1, true),
+            (2, true),
+        ] {
+            let spec: crate::spec::Spec = syn::parse_str(&format!(
+                "/// doc\npub struct A{n}; cabinets = {n}; ball_inertia = {bi};"
+            ))
+            .unwrap();
+            let mut derived = crate::mechanics::derive(crate::mechanics::Options {
+                cabinets: spec.cabinets,
+                ball_inertia: spec.ball_inertia,
+            });
+            let ts = crate::codegen::generate(&spec, &mut derived).0;
+            std::fs::write(
+                format!("/tmp/expansion_{tag}_N{n}_bi{bi}.rs"),
+                ts.to_string(),
+            )
+            .unwrap();
+        }
+    }
+}

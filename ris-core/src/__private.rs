@@ -1,0 +1,11 @@
+//! The contract between `ris_model!`'s generated code and this crate: every item the
+//! generated code names, re-exported in one place so that the generated code names only
+//! `::ris_core::__private::…` paths and ris-core can move its modules without breaking it.
+//! Not public API: hidden from the docs, and may change with any release.
+
+pub use crate::bowl::BowlKernel;
+pub use crate::linalg::Spd3;
+pub use crate::model::LaneCode;
+pub use crate::nalgebra::DMatrix;
+pub use crate::response::Energy;
+pub use crate::{Error, Geometry, Model, Result, System};
