@@ -1,11 +1,11 @@
-//! Expansion time of `ris_model!` per N: the Lagrangian derivation (`mechanics::derive`)
-//! and the code generation (`codegen::generate`), for N = 1, 2, 4, 8 without ball inertia.
+//! Expansion time of `ris_model!` per N: the whole pipeline after parsing
+//! (`model::expand`: derivation, plan, emission), for N = 1, 2, 4, 8 without ball inertia.
 //!
 //! A proc-macro crate cannot export its internals, so the macro's modules are included by
 //! path. Parsing the invocation (negligible) and the conversion into the compiler's
 //! `proc_macro::TokenStream` (only possible inside a macro invocation) are not timed.
 //! Before timing, one line per N gives the size of the generated code: the
-//! `codegen::Sizes` fields, and the byte length, line count and `;` count of the token
+//! `model::Sizes` fields, and the byte length, line count and `;` count of the token
 //! stream's string (`to_string()` puts everything on very few lines, so the `;` count is
 //! the better measure of statements).
 //!
@@ -20,18 +20,23 @@
 // `#[test]` functions stripped: their imports go unused, as do items only the macro uses.
 
 #[allow(dead_code, unused_imports)]
-#[path = "../src/codegen.rs"]
-mod codegen;
+#[path = "../src/emit/mod.rs"]
+mod emit;
 #[allow(dead_code, unused_imports)]
 #[path = "../src/expr/mod.rs"]
 mod expr;
 #[allow(dead_code, unused_imports)]
-#[path = "../src/lanes.rs"]
-mod lanes;
-
-#[allow(dead_code, unused_imports)]
 #[path = "../src/mechanics.rs"]
 mod mechanics;
+#[allow(dead_code, unused_imports)]
+#[path = "../src/model.rs"]
+mod model;
+#[allow(dead_code, unused_imports)]
+#[path = "../src/parameters.rs"]
+mod parameters;
+#[allow(dead_code, unused_imports)]
+#[path = "../src/plan.rs"]
+mod plan;
 #[allow(dead_code, unused_imports)]
 #[path = "../src/spec.rs"]
 mod spec;
@@ -47,12 +52,8 @@ fn spec_for(n: usize) -> spec::Spec {
 }
 
 /// What the macro does between parsing its input and returning its output.
-fn expand(spec: &spec::Spec) -> (proc_macro2::TokenStream, codegen::Sizes) {
-    let mut derived = mechanics::derive(mechanics::Options {
-        cabinets: spec.cabinets,
-        ball_inertia: spec.ball_inertia,
-    });
-    codegen::generate(spec, &mut derived)
+fn expand(spec: &spec::Spec) -> (proc_macro2::TokenStream, model::Sizes) {
+    model::expand(spec)
 }
 
 /// One line per N: what is generated, and how long one expansion took.

@@ -16,7 +16,8 @@
 //! weight rides on the lower bowls: the paper prints no equations for this; they follow
 //! from the same derivation.
 
-use crate::expr::{BowlParam, Graph, Id, Prim};
+use crate::expr::{Graph, Id, Prim};
+use crate::parameters;
 use std::collections::HashMap;
 
 /// What to derive.
@@ -172,30 +173,20 @@ pub fn derive(opts: Options) -> Derived {
         .collect();
     let vg = [g.symbol("vgx"), g.symbol("vgy")];
     let ag = [g.symbol("agx"), g.symbol("agy")];
-    let m = g.param_symbol("m");
-    let grav = g.param_symbol("g");
-    let ex = g.param_symbol("ex");
-    let ey = g.param_symbol("ey");
-    let lx = g.param_symbol("lx");
-    let ly = g.param_symbol("ly");
-    let damping: Vec<Id> = (0..n)
-        .map(|i| g.param_symbol(&format!("c{}", i + 1)))
+    // the run-time parameters in the order of `params` (see `crate::parameters`)
+    let platform = parameters::PLATFORM.map(|(symbol, _)| g.param_symbol(symbol));
+    let [m, grav, ex, ey, lx, ly] = platform;
+    let damping: Vec<Id> = (1..=n)
+        .map(|i| g.param_symbol(&parameters::damping_symbol(i)))
         .collect();
-    let mut params = vec![m, grav, ex, ey, lx, ly];
+    let mut params = platform.to_vec();
     params.extend(&damping);
     let ball = opts.ball_inertia.then(|| {
-        let mb = g.param_symbol("mb");
-        let rb = g.param_symbol("rb");
-        params.push(mb);
-        params.push(rb);
+        let [mb, rb] = parameters::BALL.map(|(symbol, _)| g.param_symbol(symbol));
+        params.extend([mb, rb]);
         (mb, rb)
     });
-    let bowl = [
-        g.bowl_symbol("bowl_radius", BowlParam::Radius),
-        g.bowl_symbol("bowl_slope", BowlParam::Slope),
-        g.bowl_symbol("bowl_lip_radius", BowlParam::LipRadius),
-        g.bowl_symbol("bowl_lip_stiffness", BowlParam::LipStiffness),
-    ];
+    let bowl = parameters::BOWL.map(|(symbol, which, _)| g.bowl_symbol(symbol, which));
 
     // --- kinematics
     let (ux, uy, th) = (q[0], q[1], q[2]);

@@ -37,21 +37,6 @@ pub enum Prim {
     DkDlipStiffness,
 }
 
-impl Prim {
-    /// The name of the `BowlKernel` method that evaluates it.
-    pub fn method(self) -> &'static str {
-        match self {
-            Prim::Height => "height_of_rho",
-            Prim::K => "k",
-            Prim::DkDrho => "dk_drho",
-            Prim::DkDradius => "dk_dradius",
-            Prim::DkDslope => "dk_dslope",
-            Prim::DkDlipRadius => "dk_dlip_radius",
-            Prim::DkDlipStiffness => "dk_dlip_stiffness",
-        }
-    }
-}
-
 /// The bowl parameters the primitives depend on implicitly.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum BowlParam {
