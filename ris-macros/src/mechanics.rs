@@ -112,9 +112,18 @@ fn dot(g: &mut Graph, a: V2, b: V2) -> Id {
     g.add2(x, y)
 }
 
+/// (R_θ v): `v` rotated by θ, given (sin θ, cos θ).
+fn rotate(g: &mut Graph, (s, c): (Id, Id), v: V2) -> V2 {
+    let cx = g.mul2(c, v[0]);
+    let sy = g.mul2(s, v[1]);
+    let sx = g.mul2(s, v[0]);
+    let cy = g.mul2(c, v[1]);
+    [g.sub(cx, sy), g.add2(sx, cy)]
+}
+
 /// q = u + (R_θ − I)ξ − r: where the upper bowl's centre has moved relative to the ball.
-fn contact(g: &mut Graph, rot: &dyn Fn(&mut Graph, V2) -> V2, u: V2, xi: V2, r: V2) -> V2 {
-    let rx = rot(g, xi);
+fn contact(g: &mut Graph, sc: (Id, Id), u: V2, xi: V2, r: V2) -> V2 {
+    let rx = rotate(g, sc, xi);
     let a = g.add(vec![u[0], rx[0]]);
     let a = g.sub(a, xi[0]);
     let a = g.sub(a, r[0]);
@@ -152,267 +161,281 @@ fn ball_kinetic(g: &mut Graph, vg: V2, rd: V2, (mb, rb): (Id, Id), half: Id) -> 
     [translation, g.mul(vec![half, ib, w2])]
 }
 
+/// The symbols of an array and the kinematic quantities every energy is built from.
+struct Array {
+    /// N.
+    cabinets: usize,
+    /// n = 2(N + 1).
+    n: usize,
+    /// The whole array's coordinates, rates and accelerations, the floor's velocity and
+    /// acceleration.
+    coords: Coords,
+    /// The run-time parameters in `params`' order.
+    params: Vec<Id>,
+    /// m, g, e_x, e_y, l_x, l_y.
+    platform: [Id; 6],
+    /// c_i.
+    damping: Vec<Id>,
+    /// m_b, ρ_b with ball inertia.
+    ball: Option<(Id, Id)>,
+    /// The bowl's parameters.
+    bowl: [Id; 4],
+    /// (sin θ, cos θ).
+    sc: (Id, Id),
+    /// ½.
+    half: Id,
+    /// ξ_i: each bearing's position on the platform.
+    xi: Vec<V2>,
+    /// r_i: each ball's position.
+    r: Vec<V2>,
+}
+
+impl Array {
+    /// The symbols and kinematics of the array of `opts`.
+    fn new(g: &mut Graph, opts: Options) -> Self {
+        let n_cab = opts.cabinets;
+        let n = 2 * (n_cab + 1);
+        let coord_names: Vec<String> = ["ux", "uy", "th"]
+            .iter()
+            .map(|s| s.to_string())
+            .chain((0..n).flat_map(|i| [format!("r{}x", i + 1), format!("r{}y", i + 1)]))
+            .collect();
+        let q: Vec<Id> = coord_names.iter().map(|s| g.symbol(s)).collect();
+        let qd: Vec<Id> = (coord_names.iter())
+            .map(|s| g.symbol(&format!("{s}_d")))
+            .collect();
+        let qdd: Vec<Id> = (coord_names.iter())
+            .map(|s| g.symbol(&format!("{s}_dd")))
+            .collect();
+        let vg = [g.symbol("vgx"), g.symbol("vgy")];
+        let ag = [g.symbol("agx"), g.symbol("agy")];
+        // the run-time parameters in the order of `params` (see `crate::parameters`)
+        let platform = parameters::PLATFORM.map(|(symbol, _)| g.param_symbol(symbol));
+        let damping: Vec<Id> = (1..=n)
+            .map(|i| g.param_symbol(&parameters::damping_symbol(i)))
+            .collect();
+        let mut params = platform.to_vec();
+        params.extend(&damping);
+        let ball = opts.ball_inertia.then(|| {
+            let [mb, rb] = parameters::BALL.map(|(symbol, _)| g.param_symbol(symbol));
+            params.extend([mb, rb]);
+            (mb, rb)
+        });
+        let bowl = parameters::BOWL.map(|(symbol, which, _)| g.bowl_symbol(symbol, which));
+        let th = q[2];
+        let sc = (g.sin(th), g.cos(th));
+        let half = g.cst(0.5);
+        let [lx, ly] = [platform[4], platform[5]];
+        let xi: Vec<V2> = (0..n)
+            .map(|i| {
+                let plank = (i / 2) as f64 - 0.5 * n_cab as f64;
+                let x = g.scale(plank, lx);
+                let y = g.scale(if i % 2 == 0 { -0.5 } else { 0.5 }, ly);
+                [x, y]
+            })
+            .collect();
+        let r: Vec<V2> = (0..n).map(|i| [q[3 + 2 * i], q[4 + 2 * i]]).collect();
+        let coords = Coords { q, qd, qdd, vg, ag };
+        Array {
+            cabinets: n_cab,
+            n,
+            coords,
+            params,
+            platform,
+            damping,
+            ball,
+            bowl,
+            sc,
+            half,
+            xi,
+            r,
+        }
+    }
+
+    /// u = (u_x, u_y).
+    fn u(&self) -> V2 {
+        [self.coords.q[0], self.coords.q[1]]
+    }
+
+    /// The platform's rates: (u̇, θ̇).
+    fn platform_rates(&self) -> (V2, Id) {
+        let qd = &self.coords.qd;
+        ([qd[0], qd[1]], qd[2])
+    }
+
+    /// The corner weights a_k of Eq. (6), (x−,y−), (x−,y+), (x+,y−), (x+,y+): how a
+    /// cabinet's weight is shared among the four bearings under it.
+    fn weights(&self, g: &mut Graph) -> [Id; 4] {
+        let [_, _, ex, ey, lx, ly] = self.platform;
+        let two = g.cst(2.0);
+        let epsx = g.div(ex, lx);
+        let epsy = g.div(ey, ly);
+        let one = g.one();
+        let tx = g.mul2(two, epsx);
+        let ty = g.mul2(two, epsy);
+        let xm = g.sub(one, tx);
+        let xp = g.add2(one, tx);
+        let ym = g.sub(one, ty);
+        let yp = g.add2(one, ty);
+        let quarter = g.cst(0.25);
+        [
+            g.mul(vec![quarter, xm, ym]),
+            g.mul(vec![quarter, xm, yp]),
+            g.mul(vec![quarter, xp, ym]),
+            g.mul(vec![quarter, xp, yp]),
+        ]
+    }
+
+    /// V, Eqs. (1) and (5)-(7), given the contacts q_i and the weights.
+    fn potential(&self, g: &mut Graph, qv: &[V2], a: [Id; 4]) -> Id {
+        let [m, grav, ..] = self.platform;
+        let height: Vec<Id> = (0..self.n)
+            .map(|i| {
+                let r2 = dot(g, self.r[i], self.r[i]);
+                let q2 = dot(g, qv[i], qv[i]);
+                let hr = g.prim(Prim::Height, r2);
+                let hq = g.prim(Prim::Height, q2);
+                g.add2(hr, hq)
+            })
+            .collect();
+        let mg = g.mul2(m, grav);
+        let mut v_terms = Vec::new();
+        for j in 0..self.cabinets {
+            // cabinet j rests on bearings 2j..2j+3 (0-based)
+            let terms: Vec<Id> = (0..4).map(|k| g.mul2(a[k], height[2 * j + k])).collect();
+            let hj = g.add(terms);
+            v_terms.push(g.mul2(mg, hj));
+        }
+        if let Some((mb, _)) = self.ball {
+            for ri in &self.r {
+                let r2 = dot(g, *ri, *ri);
+                let h = g.prim(Prim::Height, r2);
+                v_terms.push(g.mul(vec![mb, grav, h]));
+            }
+        }
+        g.add(v_terms)
+    }
+
+    /// The platform's kinetic energy, Eqs. (3)-(4) and (16): its translation and its
+    /// rotation.
+    fn platform_kinetic(&self, g: &mut Graph, a: [Id; 4]) -> [Id; 2] {
+        let [m, _, ex, ey, ..] = self.platform;
+        let big_m = g.scale(self.cabinets as f64, m);
+        let mut io_terms = Vec::new();
+        for j in 0..self.cabinets {
+            for k in 0..4 {
+                let x = self.xi[2 * j + k];
+                let x2 = dot(g, x, x);
+                io_terms.push(g.mul(vec![m, a[k], x2]));
+            }
+        }
+        let inertia_o = g.add(io_terms);
+        let e2 = dot(g, [ex, ey], [ex, ey]);
+        let me2 = g.mul2(big_m, e2);
+        let inertia_g = g.sub(inertia_o, me2);
+        let re = rotate(g, self.sc, [ex, ey]);
+        let dre = [g.neg(re[1]), re[0]];
+        let ([vx, vy], om) = self.platform_rates();
+        let vg = self.coords.vg;
+        let omd = [g.mul2(om, dre[0]), g.mul2(om, dre[1])];
+        let v_g = [
+            g.add(vec![vg[0], vx, omd[0]]),
+            g.add(vec![vg[1], vy, omd[1]]),
+        ];
+        let vg2 = dot(g, v_g, v_g);
+        let om2 = g.mul2(om, om);
+        let half = self.half;
+        let t1 = g.mul(vec![half, big_m, vg2]);
+        let t2 = g.mul(vec![half, inertia_g, om2]);
+        [t1, t2]
+    }
+
+    /// The balls' rates ṙ_i (free, before the constraint).
+    fn ball_rates(&self) -> Vec<V2> {
+        let qd = &self.coords.qd;
+        (0..self.n)
+            .map(|i| [qd[3 + 2 * i], qd[4 + 2 * i]])
+            .collect()
+    }
+
+    /// The balls' kinetic energies (with ball inertia; none without).
+    fn ball_kinetic(&self, g: &mut Graph) -> Vec<Id> {
+        let mut kinetic = Vec::new();
+        if let Some(ball) = self.ball {
+            for rdi in &self.ball_rates() {
+                kinetic.extend(ball_kinetic(g, self.coords.vg, *rdi, ball, self.half));
+            }
+        }
+        kinetic
+    }
+
+    /// The Rayleigh function F = ½ Σ c_i |ṙ_i|² of the ball damping.
+    fn rayleigh(&self, g: &mut Graph) -> Id {
+        let rd = self.ball_rates();
+        let f_terms: Vec<Id> = (0..self.n)
+            .map(|i| {
+                let rd2 = dot(g, rd[i], rd[i]);
+                g.mul(vec![self.half, self.damping[i], rd2])
+            })
+            .collect();
+        g.add(f_terms)
+    }
+}
+
 /// Derives the equations of motion for `opts`.
 pub fn derive(opts: Options) -> Derived {
-    let n_cab = opts.cabinets;
-    let n = 2 * (n_cab + 1);
     let mut g = Graph::new();
-    let coord_names: Vec<String> = ["ux", "uy", "th"]
-        .iter()
-        .map(|s| s.to_string())
-        .chain((0..n).flat_map(|i| [format!("r{}x", i + 1), format!("r{}y", i + 1)]))
+    let arr = Array::new(&mut g, opts);
+    let qv: Vec<V2> = (0..arr.n)
+        .map(|i| contact(&mut g, arr.sc, arr.u(), arr.xi[i], arr.r[i]))
         .collect();
-    let q: Vec<Id> = coord_names.iter().map(|s| g.symbol(s)).collect();
-    let qd: Vec<Id> = coord_names
-        .iter()
-        .map(|s| g.symbol(&format!("{s}_d")))
-        .collect();
-    let qdd: Vec<Id> = coord_names
-        .iter()
-        .map(|s| g.symbol(&format!("{s}_dd")))
-        .collect();
-    let vg = [g.symbol("vgx"), g.symbol("vgy")];
-    let ag = [g.symbol("agx"), g.symbol("agy")];
-    // the run-time parameters in the order of `params` (see `crate::parameters`)
-    let platform = parameters::PLATFORM.map(|(symbol, _)| g.param_symbol(symbol));
-    let [m, grav, ex, ey, lx, ly] = platform;
-    let damping: Vec<Id> = (1..=n)
-        .map(|i| g.param_symbol(&parameters::damping_symbol(i)))
-        .collect();
-    let mut params = platform.to_vec();
-    params.extend(&damping);
-    let ball = opts.ball_inertia.then(|| {
-        let [mb, rb] = parameters::BALL.map(|(symbol, _)| g.param_symbol(symbol));
-        params.extend([mb, rb]);
-        (mb, rb)
-    });
-    let bowl = parameters::BOWL.map(|(symbol, which, _)| g.bowl_symbol(symbol, which));
-
-    // --- kinematics
-    let (ux, uy, th) = (q[0], q[1], q[2]);
-    let (s, c) = (g.sin(th), g.cos(th));
-    let half = g.cst(0.5);
-    let xi: Vec<V2> = (0..n)
+    let a = arr.weights(&mut g);
+    let potential = arr.potential(&mut g, &qv, a);
+    let [t1, t2] = arr.platform_kinetic(&mut g, a);
+    let ball_kinetic = arr.ball_kinetic(&mut g);
+    let kinetic_full = g.add([t1, t2].into_iter().chain(ball_kinetic).collect());
+    let rayleigh = arr.rayleigh(&mut g);
+    // the rolling constraint, Eq. (2): ṙ_i = ½ (u̇ + θ̇ D w_i), w_i = ξ_i + r_i − u
+    let ball_rates: Vec<V2> = (0..arr.n)
         .map(|i| {
-            let plank = (i / 2) as f64 - 0.5 * n_cab as f64;
-            let x = g.scale(plank, lx);
-            let y = g.scale(if i % 2 == 0 { -0.5 } else { 0.5 }, ly);
-            [x, y]
+            rolling_rate(
+                &mut g,
+                arr.xi[i],
+                arr.r[i],
+                arr.u(),
+                arr.platform_rates(),
+                arr.half,
+            )
         })
         .collect();
-    let r: Vec<V2> = (0..n).map(|i| [q[3 + 2 * i], q[4 + 2 * i]]).collect();
-    let rot = |g: &mut Graph, v: V2| -> V2 {
-        let cx = g.mul2(c, v[0]);
-        let sy = g.mul2(s, v[1]);
-        let sx = g.mul2(s, v[0]);
-        let cy = g.mul2(c, v[1]);
-        [g.sub(cx, sy), g.add2(sx, cy)]
-    };
-    // q_i = u + (R − I) ξ_i − r_i
-    let qv: Vec<V2> = (0..n)
-        .map(|i| contact(&mut g, &rot, [ux, uy], xi[i], r[i]))
-        .collect();
-
-    // --- potential energy, Eqs. (1), (5)-(7)
-    let two = g.cst(2.0);
-    let epsx = g.div(ex, lx);
-    let epsy = g.div(ey, ly);
-    let one = g.one();
-    let tx = g.mul2(two, epsx);
-    let ty = g.mul2(two, epsy);
-    let xm = g.sub(one, tx);
-    let xp = g.add2(one, tx);
-    let ym = g.sub(one, ty);
-    let yp = g.add2(one, ty);
-    let quarter = g.cst(0.25);
-    let a = [
-        g.mul(vec![quarter, xm, ym]),
-        g.mul(vec![quarter, xm, yp]),
-        g.mul(vec![quarter, xp, ym]),
-        g.mul(vec![quarter, xp, yp]),
-    ];
-    let height: Vec<Id> = (0..n)
-        .map(|i| {
-            let r2 = dot(&mut g, r[i], r[i]);
-            let q2 = dot(&mut g, qv[i], qv[i]);
-            let hr = g.prim(Prim::Height, r2);
-            let hq = g.prim(Prim::Height, q2);
-            g.add2(hr, hq)
-        })
-        .collect();
-    let mg = g.mul2(m, grav);
-    let mut v_terms = Vec::new();
-    for j in 0..n_cab {
-        // cabinet j rests on bearings 2j..2j+3 (0-based): corners (x−,y−), (x−,y+), (x+,y−), (x+,y+)
-        let terms: Vec<Id> = (0..4).map(|k| g.mul2(a[k], height[2 * j + k])).collect();
-        let hj = g.add(terms);
-        v_terms.push(g.mul2(mg, hj));
-    }
-    if let Some((mb, _)) = ball {
-        for ri in &r {
-            let r2 = dot(&mut g, *ri, *ri);
-            let h = g.prim(Prim::Height, r2);
-            v_terms.push(g.mul(vec![mb, grav, h]));
-        }
-    }
-    let potential = g.add(v_terms);
-
-    // --- kinetic energy, Eqs. (3)-(4) and (16)
-    let big_m = g.scale(n_cab as f64, m);
-    let mut io_terms = Vec::new();
-    for j in 0..n_cab {
-        for k in 0..4 {
-            let x = xi[2 * j + k];
-            let x2 = dot(&mut g, x, x);
-            io_terms.push(g.mul(vec![m, a[k], x2]));
-        }
-    }
-    let inertia_o = g.add(io_terms);
-    let e2 = dot(&mut g, [ex, ey], [ex, ey]);
-    let me2 = g.mul2(big_m, e2);
-    let inertia_g = g.sub(inertia_o, me2);
-    let re = rot(&mut g, [ex, ey]);
-    let dre = [g.neg(re[1]), re[0]];
-    let (vx, vy, om) = (qd[0], qd[1], qd[2]);
-    let omd = [g.mul2(om, dre[0]), g.mul2(om, dre[1])];
-    let v_g = [
-        g.add(vec![vg[0], vx, omd[0]]),
-        g.add(vec![vg[1], vy, omd[1]]),
-    ];
-    let vg2 = dot(&mut g, v_g, v_g);
-    let om2 = g.mul2(om, om);
-    let t1 = g.mul(vec![half, big_m, vg2]);
-    let t2 = g.mul(vec![half, inertia_g, om2]);
-    let mut t_terms = vec![t1, t2];
-    let rd: Vec<V2> = (0..n).map(|i| [qd[3 + 2 * i], qd[4 + 2 * i]]).collect();
-    if let Some((mb, rb)) = ball {
-        for rdi in &rd {
-            t_terms.extend(ball_kinetic(&mut g, vg, *rdi, (mb, rb), half));
-        }
-    }
-    let kinetic_full = g.add(t_terms);
-
-    // --- Rayleigh dissipation
-    let f_terms: Vec<Id> = (0..n)
-        .map(|i| {
-            let rd2 = dot(&mut g, rd[i], rd[i]);
-            g.mul(vec![half, damping[i], rd2])
-        })
-        .collect();
-    let rayleigh = g.add(f_terms);
-
-    // --- the rolling constraint, Eq. (2): ṙ_i = ½ (u̇ + θ̇ D w_i), w_i = ξ_i + r_i − u
-    let ball_rates: Vec<V2> = (0..n)
-        .map(|i| rolling_rate(&mut g, xi[i], r[i], [ux, uy], ([vx, vy], om), half))
-        .collect();
-
-    let coords = Coords {
-        q: q.clone(),
-        qd: qd.clone(),
-        qdd: qdd.clone(),
-        vg,
-        ag,
-    };
     let (mass, forcing, rate_map) = reduce(
         &mut g,
-        &coords,
+        &arr.coords,
         kinetic_full,
         potential,
         rayleigh,
         &ball_rates,
     );
     let zero = g.zero();
-
     let mut energy_map = rate_map;
-    energy_map.insert(vg[0], zero);
-    energy_map.insert(vg[1], zero);
+    energy_map.insert(arr.coords.vg[0], zero);
+    energy_map.insert(arr.coords.vg[1], zero);
     let kinetic = g.subst(kinetic_full, &energy_map);
-
-    // --- the same equations split into the platform's terms and one bearing's, that
-    // bearing's geometry, weight and damping symbols (Lagrange's equations are linear in L,
-    // and T, V, F and the constraints are sums over the bearings)
     let platform_t = g.add(vec![t1, t2]);
-    let platform_coords = Coords {
-        q: q[..3].to_vec(),
-        qd: qd[..3].to_vec(),
-        qdd: qdd[..3].to_vec(),
-        vg,
-        ag,
-    };
-    let (platform_mass, platform_forcing, _) =
-        reduce(&mut g, &platform_coords, platform_t, zero, zero, &[]);
-    let tr = [g.symbol("tr_x"), g.symbol("tr_y")];
-    let trd = [g.symbol("tr_x_d"), g.symbol("tr_y_d")];
-    let trdd = [g.symbol("tr_x_dd"), g.symbol("tr_y_dd")];
-    let lane = [
-        g.param_symbol("lane_xi_x"),
-        g.param_symbol("lane_xi_y"),
-        g.param_symbol("lane_weight"),
-        g.param_symbol("lane_damping"),
-    ];
-    let lxi = [lane[0], lane[1]];
-    let tq = contact(&mut g, &rot, [ux, uy], lxi, tr);
-    let tr2 = dot(&mut g, tr, tr);
-    let tq2 = dot(&mut g, tq, tq);
-    let thr = g.prim(Prim::Height, tr2);
-    let thq = g.prim(Prim::Height, tq2);
-    let th_sum = g.add2(thr, thq);
-    let mut tv_terms = vec![g.mul2(lane[2], th_sum)];
-    let mut tt_terms = Vec::new();
-    if let Some((mb, rb)) = ball {
-        tv_terms.push(g.mul(vec![mb, grav, thr]));
-        tt_terms.extend(ball_kinetic(&mut g, vg, trd, (mb, rb), half));
-    }
-    let tv = g.add(tv_terms);
-    let tt = g.add(tt_terms);
-    let trd2 = dot(&mut g, trd, trd);
-    let tf = g.mul(vec![half, lane[3], trd2]);
-    let trate = rolling_rate(&mut g, lxi, tr, [ux, uy], ([vx, vy], om), half);
-    let bearing_coords = Coords {
-        q: vec![ux, uy, th, tr[0], tr[1]],
-        qd: vec![vx, vy, om, trd[0], trd[1]],
-        qdd: vec![qdd[0], qdd[1], qdd[2], trdd[0], trdd[1]],
-        vg,
-        ag,
-    };
-    let (bearing_mass, bearing_forcing, _) = reduce(&mut g, &bearing_coords, tt, tv, tf, &[trate]);
-    // each bearing's lane values: ξ_i, W_i = m g b_i (b_i the sum of the weights of Eq. 6
-    // of the cabinets it carries), c_i
-    let mut weights: Vec<Vec<Id>> = vec![Vec::new(); n];
-    for j in 0..n_cab {
-        for k in 0..4 {
-            weights[2 * j + k].push(a[k]);
-        }
-    }
-    let lane_values: Vec<[Id; 4]> = (0..n)
-        .map(|i| {
-            let b = g.add(weights[i].clone());
-            let w = g.mul2(mg, b);
-            [xi[i][0], xi[i][1], w, damping[i]]
-        })
-        .collect();
-    let template = Template {
-        platform_mass,
-        platform_forcing,
-        mass: bearing_mass,
-        forcing: bearing_forcing,
-        rates: trate,
-        r: tr,
-        lane,
-        lane_values,
-    };
-
+    let template = template(&mut g, &arr, platform_t, a);
+    let q = &arr.coords.q;
+    let qd = &arr.coords.qd;
     let mut state = vec![q[0], q[1], q[2], qd[0], qd[1], qd[2]];
     state.extend_from_slice(&q[3..]);
     Derived {
-        g,
         sym: Symbols {
-            q,
-            ag,
-            params,
-            bowl,
-            damping,
+            q: q.clone(),
+            ag: arr.coords.ag,
+            params: arr.params.clone(),
+            bowl: arr.bowl,
+            damping: arr.damping.clone(),
         },
+        g,
         opts,
         mass,
         forcing,
@@ -424,6 +447,90 @@ pub fn derive(opts: Options) -> Derived {
     }
 }
 
+/// The same equations split into the platform's terms (from its kinetic energy
+/// `platform_t`) and one bearing's, that bearing's geometry, weight and damping symbols
+/// (Lagrange's equations are linear in L, and T, V, F and the constraints are sums over
+/// the bearings); `a` are the corner weights.
+fn template(g: &mut Graph, arr: &Array, platform_t: Id, a: [Id; 4]) -> Template {
+    let c = &arr.coords;
+    let (q, qd, qdd) = (&c.q, &c.qd, &c.qdd);
+    let zero = g.zero();
+    let platform_coords = Coords {
+        q: q[..3].to_vec(),
+        qd: qd[..3].to_vec(),
+        qdd: qdd[..3].to_vec(),
+        vg: c.vg,
+        ag: c.ag,
+    };
+    let (platform_mass, platform_forcing, _) =
+        reduce(g, &platform_coords, platform_t, zero, zero, &[]);
+    let tr = [g.symbol("tr_x"), g.symbol("tr_y")];
+    let trd = [g.symbol("tr_x_d"), g.symbol("tr_y_d")];
+    let trdd = [g.symbol("tr_x_dd"), g.symbol("tr_y_dd")];
+    let lane = [
+        g.param_symbol("lane_xi_x"),
+        g.param_symbol("lane_xi_y"),
+        g.param_symbol("lane_weight"),
+        g.param_symbol("lane_damping"),
+    ];
+    let lxi = [lane[0], lane[1]];
+    let tq = contact(g, arr.sc, arr.u(), lxi, tr);
+    let tr2 = dot(g, tr, tr);
+    let tq2 = dot(g, tq, tq);
+    let thr = g.prim(Prim::Height, tr2);
+    let thq = g.prim(Prim::Height, tq2);
+    let th_sum = g.add2(thr, thq);
+    let mut tv_terms = vec![g.mul2(lane[2], th_sum)];
+    let mut tt_terms = Vec::new();
+    if let Some((mb, rb)) = arr.ball {
+        tv_terms.push(g.mul(vec![mb, arr.platform[1], thr]));
+        tt_terms.extend(ball_kinetic(g, c.vg, trd, (mb, rb), arr.half));
+    }
+    let tv = g.add(tv_terms);
+    let tt = g.add(tt_terms);
+    let trd2 = dot(g, trd, trd);
+    let tf = g.mul(vec![arr.half, lane[3], trd2]);
+    let trate = rolling_rate(g, lxi, tr, arr.u(), arr.platform_rates(), arr.half);
+    let bearing_coords = Coords {
+        q: vec![q[0], q[1], q[2], tr[0], tr[1]],
+        qd: vec![qd[0], qd[1], qd[2], trd[0], trd[1]],
+        qdd: vec![qdd[0], qdd[1], qdd[2], trdd[0], trdd[1]],
+        vg: c.vg,
+        ag: c.ag,
+    };
+    let (mass, forcing, _) = reduce(g, &bearing_coords, tt, tv, tf, &[trate]);
+    Template {
+        platform_mass,
+        platform_forcing,
+        mass,
+        forcing,
+        rates: trate,
+        r: tr,
+        lane,
+        lane_values: lane_values(g, arr, a),
+    }
+}
+
+/// Each bearing's lane values: ξ_i, W_i = m g b_i (b_i the sum of the weights of Eq. 6 of
+/// the cabinets it carries), c_i.
+fn lane_values(g: &mut Graph, arr: &Array, a: [Id; 4]) -> Vec<[Id; 4]> {
+    let mut weights: Vec<Vec<Id>> = vec![Vec::new(); arr.n];
+    for j in 0..arr.cabinets {
+        for k in 0..4 {
+            weights[2 * j + k].push(a[k]);
+        }
+    }
+    let [m, grav, ..] = arr.platform;
+    let mg = g.mul2(m, grav);
+    (0..arr.n)
+        .map(|i| {
+            let b = g.add(weights[i].clone());
+            let w = g.mul2(mg, b);
+            [arr.xi[i][0], arr.xi[i][1], w, arr.damping[i]]
+        })
+        .collect()
+}
+
 /// The coordinates of a Lagrangian system: the platform's (u_x, u_y, θ) then two per ball,
 /// their rates and accelerations, and the floor's velocity and acceleration.
 struct Coords {
@@ -432,6 +539,28 @@ struct Coords {
     qdd: Vec<Id>,
     vg: [Id; 2],
     ag: [Id; 2],
+}
+
+impl Coords {
+    /// d/dt of `e` along the coordinates: q → q̇, q̇ → q̈, v_g → a_g.
+    fn time_derivative(&self, g: &mut Graph, e: Id) -> Id {
+        let mut terms = Vec::new();
+        for k in g.free_symbols(e) {
+            let sid = g.sym_node(k);
+            let rate = if let Some(j) = self.q.iter().position(|x| *x == sid) {
+                self.qd[j]
+            } else if let Some(j) = self.qd.iter().position(|x| *x == sid) {
+                self.qdd[j]
+            } else if let Some(j) = self.vg.iter().position(|x| *x == sid) {
+                self.ag[j]
+            } else {
+                continue;
+            };
+            let d = g.diff(e, sid);
+            terms.push(g.mul2(d, rate));
+        }
+        g.add(terms)
+    }
 }
 
 /// Lagrange's equations of a system with coordinates `c`, energies T (`kinetic_full`, with
@@ -446,101 +575,92 @@ fn reduce(
     rayleigh: Id,
     ball_rates: &[V2],
 ) -> ([[Id; 3]; 3], [Id; 3], HashMap<Id, Id>) {
-    let (q, qd, qdd, vg, ag) = (&c.q, &c.qd, &c.qdd, c.vg, c.ag);
-    let n = ball_rates.len();
-    // --- Lagrange's expressions for every coordinate
-    let nq = q.len();
-    let dt = |g: &mut Graph, e: Id| -> Id {
-        let free = g.free_symbols(e);
-        let mut terms = Vec::new();
-        for k in free {
-            let sid = symbol_node(g, k);
-            let (rate, found) = if let Some(j) = q.iter().position(|x| *x == sid) {
-                (qd[j], true)
-            } else if let Some(j) = qd.iter().position(|x| *x == sid) {
-                (qdd[j], true)
-            } else if let Some(j) = vg.iter().position(|x| *x == sid) {
-                (ag[j], true)
-            } else {
-                (sid, false)
-            };
-            if found {
-                let d = g.diff(e, sid);
-                terms.push(g.mul2(d, rate));
-            }
-        }
-        g.add(terms)
-    };
-    let lagrange: Vec<Id> = (0..nq)
+    let lagrange = lagrange(g, c, [kinetic_full, potential, rayleigh]);
+    let reduced = eliminate_multipliers(g, c, &lagrange, ball_rates);
+    let (eqs, rate_map) = constrain(g, c, reduced, ball_rates);
+    let (mass, forcing) = linear_in_acceleration(g, c, eqs);
+    (mass, forcing, rate_map)
+}
+
+/// Lagrange's expressions E_k = d/dt ∂T/∂q̇_k − ∂T/∂q_k + ∂V/∂q_k + ∂F/∂q̇_k for every
+/// coordinate, from (T, V, F).
+fn lagrange(g: &mut Graph, c: &Coords, [kinetic, potential, rayleigh]: [Id; 3]) -> Vec<Id> {
+    (0..c.q.len())
         .map(|k| {
-            let p = g.diff(kinetic_full, qd[k]);
-            let dp = dt(g, p);
-            let tq = g.diff(kinetic_full, q[k]);
-            let vq = g.diff(potential, q[k]);
-            let fq = g.diff(rayleigh, qd[k]);
+            let p = g.diff(kinetic, c.qd[k]);
+            let dp = c.time_derivative(g, p);
+            let tq = g.diff(kinetic, c.q[k]);
+            let vq = g.diff(potential, c.q[k]);
+            let fq = g.diff(rayleigh, c.qd[k]);
             // the inertial part is a small polynomial in sin θ, cos θ and the rates: expanded,
             // its velocity terms cancel down to the centripetal term of Eq. (11)
             let e = g.sub(dp, tq);
             let e = g.expand(e);
             g.add(vec![e, vq, fq])
         })
-        .collect();
+        .collect()
+}
 
-    // --- eliminate the multipliers: E_p + Σ_i B_iᵀ E_{r_i}
+/// The platform's equations without the multipliers: E_p + Σ_i B_iᵀ E_{r_i}.
+fn eliminate_multipliers(g: &mut Graph, c: &Coords, lagrange: &[Id], ball_rates: &[V2]) -> [Id; 3] {
     let mut reduced = [0; 3];
     for (pi, red) in reduced.iter_mut().enumerate() {
         let mut terms = vec![lagrange[pi]];
-        for i in 0..n {
+        for (i, rate) in ball_rates.iter().enumerate() {
             for cc in 0..2 {
-                let bij = g.diff(ball_rates[i][cc], qd[pi]);
+                let bij = g.diff(rate[cc], c.qd[pi]);
                 terms.push(g.mul2(bij, lagrange[3 + 2 * i + cc]));
             }
         }
         *red = g.add(terms);
     }
+    reduced
+}
 
-    // --- substitute the constraint: ṙ, r̈ from Eq. (2); the floor velocity drops out
+/// The equations with the constraint substituted: ṙ and r̈ from Eq. (2), the floor
+/// velocity dropped out; and the map ṙ → constraint.
+fn constrain(
+    g: &mut Graph,
+    c: &Coords,
+    reduced: [Id; 3],
+    ball_rates: &[V2],
+) -> ([Id; 3], HashMap<Id, Id>) {
     let mut rate_map: HashMap<Id, Id> = HashMap::new();
-    for i in 0..n {
+    for (i, rate) in ball_rates.iter().enumerate() {
         for cc in 0..2 {
-            rate_map.insert(qd[3 + 2 * i + cc], ball_rates[i][cc]);
+            rate_map.insert(c.qd[3 + 2 * i + cc], rate[cc]);
         }
     }
     let mut full_map = rate_map.clone();
-    for i in 0..n {
+    for (i, rate) in ball_rates.iter().enumerate() {
         for cc in 0..2 {
-            let d = dt(g, ball_rates[i][cc]);
+            let d = c.time_derivative(g, rate[cc]);
             let d = g.subst(d, &rate_map);
-            full_map.insert(qdd[3 + 2 * i + cc], d);
+            full_map.insert(c.qdd[3 + 2 * i + cc], d);
         }
     }
     let zero = g.zero();
-    full_map.insert(vg[0], zero);
-    full_map.insert(vg[1], zero);
-    let eqs: Vec<Id> = reduced.iter().map(|e| g.subst(*e, &full_map)).collect();
+    full_map.insert(c.vg[0], zero);
+    full_map.insert(c.vg[1], zero);
+    (reduced.map(|e| g.subst(e, &full_map)), rate_map)
+}
 
-    // --- linear in p̈: A p̈ = b
+/// The equations, linear in p̈, as A p̈ = b.
+fn linear_in_acceleration(g: &mut Graph, c: &Coords, eqs: [Id; 3]) -> ([[Id; 3]; 3], [Id; 3]) {
     let mut mass = [[0; 3]; 3];
     for k in 0..3 {
         for l in 0..3 {
-            let d = g.diff(eqs[k], qdd[l]);
+            let d = g.diff(eqs[k], c.qdd[l]);
             mass[k][l] = g.expand(d);
         }
     }
-    let mut acc_zero: HashMap<Id, Id> = HashMap::new();
-    for l in 0..3 {
-        acc_zero.insert(qdd[l], zero);
-    }
+    let zero = g.zero();
+    let acc_zero: HashMap<Id, Id> = (0..3).map(|l| (c.qdd[l], zero)).collect();
     let forcing = [0, 1, 2].map(|k| {
         let e = g.subst(eqs[k], &acc_zero);
         g.neg(e)
     });
-
-    (mass, forcing, rate_map)
-}
-
-fn symbol_node(g: &mut Graph, k: u32) -> Id {
-    g.sym_node(k)
+    (mass, forcing)
 }
 
 #[cfg(test)]
