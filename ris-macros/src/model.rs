@@ -115,19 +115,18 @@ impl Model<'_> {
         );
         let (np, npre) = (self.d.sym.params.len(), self.npre);
         quote! {
-        #(#attrs)*
-        #[doc = #doc]
-        #[derive(Clone, Debug)]
-        #vis struct #name {
-            geom: ::ris_core::__private::Geometry,
-            kern: ::ris_core::__private::BowlKernel,
-            params: [f64; #np],
-            pre: [f64; #npre],
-            lanes: #lane_field,
-            simd: ::ris_core::__private::LaneCode,
-        }
-
+            #(#attrs)*
+            #[doc = #doc]
+            #[derive(Clone, Debug)]
+            #vis struct #name {
+                geom: ::ris_core::__private::Geometry,
+                kern: ::ris_core::__private::BowlKernel,
+                params: [f64; #np],
+                pre: [f64; #npre],
+                lanes: #lane_field,
+                simd: ::ris_core::__private::LaneCode,
             }
+        }
     }
 
     /// The associated constants.
@@ -148,21 +147,20 @@ impl Model<'_> {
         let sparsity_tokens = sparsity.iter().map(|(r, c)| quote!((#r, #c)));
         let graph_nodes = g.node_count();
         quote! {
-        /// N, the number of cabinets this model is compiled for.
-        pub const CABINETS: usize = #cabinets;
-        /// Length of the state, 6 + 4(N + 1).
-        pub const N_STATES: usize = #ns;
-        /// Whether the balls have mass and rotational inertia.
-        pub const BALL_INERTIA: bool = #ball_inertia;
-        /// The run-time parameters, in the order of [`Self::params`].
-        pub const PARAMETERS: [&'static str; #np] = [#(#param_names),*];
-        /// The parameters of the columns of the parameter Jacobian.
-        pub const PARAM_JACOBIAN_NAMES: [&'static str; #npj] = [#(#pj_names),*];
-        /// Structurally nonzero entries (row, column) of ∂f/∂x.
-        pub const JACOBIAN_SPARSITY: [(u16, u16); #nnz] = [#(#sparsity_tokens),*];
-        /// Nodes in the expression graph the code was generated from.
-        pub const EXPRESSION_NODES: usize = #graph_nodes;
-
+            /// N, the number of cabinets this model is compiled for.
+            pub const CABINETS: usize = #cabinets;
+            /// Length of the state, 6 + 4(N + 1).
+            pub const N_STATES: usize = #ns;
+            /// Whether the balls have mass and rotational inertia.
+            pub const BALL_INERTIA: bool = #ball_inertia;
+            /// The run-time parameters, in the order of [`Self::params`].
+            pub const PARAMETERS: [&'static str; #np] = [#(#param_names),*];
+            /// The parameters of the columns of the parameter Jacobian.
+            pub const PARAM_JACOBIAN_NAMES: [&'static str; #npj] = [#(#pj_names),*];
+            /// Structurally nonzero entries (row, column) of ∂f/∂x.
+            pub const JACOBIAN_SPARSITY: [(u16, u16); #nnz] = [#(#sparsity_tokens),*];
+            /// Nodes in the expression graph the code was generated from.
+            pub const EXPRESSION_NODES: usize = #graph_nodes;
         }
     }
 
@@ -181,37 +179,36 @@ impl Model<'_> {
         let first_damping = Literal::usize_unsuffixed(parameters::PLATFORM.len());
         let ball_params = self.ball_params();
         quote! {
-        /// The model of `sys`, which must have N = #cabinets.
-        pub fn new(sys: &::ris_core::__private::System) -> ::ris_core::__private::Result<Self> {
-            if sys.cabinets != #cabinets {
-                return Err(::ris_core::__private::Error::invalid(
-                    "cabinets",
-                    format!("{} is compiled for N = {}, the system has N = {}", stringify!(#name), #cabinets, sys.cabinets),
-                ));
+            /// The model of `sys`, which must have N = #cabinets.
+            pub fn new(sys: &::ris_core::__private::System) -> ::ris_core::__private::Result<Self> {
+                if sys.cabinets != #cabinets {
+                    return Err(::ris_core::__private::Error::invalid(
+                        "cabinets",
+                        format!("{} is compiled for N = {}, the system has N = {}", stringify!(#name), #cabinets, sys.cabinets),
+                    ));
+                }
+                let geom = ::ris_core::__private::Geometry::new(sys)?;
+                let mut params = [0.0f64; #np];
+                #(#platform_params)*
+                params[#first_damping..#first_damping + #n].copy_from_slice(&geom.damping);
+                #ball_params
+                let kern = geom.bowl.kernel();
+                let pre = Self::precompute(&params);
+                let lanes = Self::lanes(&params);
+                let simd = ::ris_core::__private::LaneCode::detect();
+                Ok(Self { geom, kern, params, pre, lanes, simd })
             }
-            let geom = ::ris_core::__private::Geometry::new(sys)?;
-            let mut params = [0.0f64; #np];
-            #(#platform_params)*
-            params[#first_damping..#first_damping + #n].copy_from_slice(&geom.damping);
-            #ball_params
-            let kern = geom.bowl.kernel();
-            let pre = Self::precompute(&params);
-            let lanes = Self::lanes(&params);
-            let simd = ::ris_core::__private::LaneCode::detect();
-            Ok(Self { geom, kern, params, pre, lanes, simd })
-        }
 
-        /// The run-time parameter values (see [`Self::PARAMETERS`]).
-        pub fn params(&self) -> &[f64; #np] {
-            &self.params
-        }
+            /// The run-time parameter values (see [`Self::PARAMETERS`]).
+            pub fn params(&self) -> &[f64; #np] {
+                &self.params
+            }
 
-        fn precompute(params: &[f64; #np]) -> [f64; #npre] {
-            let mut pre = [0.0f64; #npre];
-            #precompute
-            pre
-        }
-
+            fn precompute(params: &[f64; #np]) -> [f64; #npre] {
+                let mut pre = [0.0f64; #npre];
+                #precompute
+                pre
+            }
         }
     }
 
@@ -244,41 +241,40 @@ impl Model<'_> {
     fn rhs_dispatch(&self) -> TokenStream {
         let ns = self.ns;
         quote! {
-        /// ẋ = f(x, ü_g) on fixed-size arrays.
-        ///
-        /// On x86-64 CPUs with AVX2 this evaluates the bearings four at a time in AVX2
-        /// lanes (the bearing template, see [`Self::rhs_portable`] for the code used
-        /// elsewhere); the two agree to rounding.
-        #[inline]
-        #[allow(unsafe_code)]
-        pub fn rhs_fixed(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
-            #[cfg(target_arch = "x86_64")]
-            {
-                // SAFETY: the CPU has the callee's features (checked in `new`)
-                match self.simd {
-                    ::ris_core::__private::LaneCode::Avx512 => return unsafe { self.rhs_avx512(x, ag, dx) },
-                    ::ris_core::__private::LaneCode::Avx2 => return unsafe { self.rhs_avx2(x, ag, dx) },
-                    ::ris_core::__private::LaneCode::Portable => {}
+            /// ẋ = f(x, ü_g) on fixed-size arrays.
+            ///
+            /// On x86-64 CPUs with AVX2 this evaluates the bearings four at a time in AVX2
+            /// lanes (the bearing template, see [`Self::rhs_portable`] for the code used
+            /// elsewhere); the two agree to rounding.
+            #[inline]
+            #[allow(unsafe_code)]
+            pub fn rhs_fixed(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
+                #[cfg(target_arch = "x86_64")]
+                {
+                    // SAFETY: the CPU has the callee's features (checked in `new`)
+                    match self.simd {
+                        ::ris_core::__private::LaneCode::Avx512 => return unsafe { self.rhs_avx512(x, ag, dx) },
+                        ::ris_core::__private::LaneCode::Avx2 => return unsafe { self.rhs_avx2(x, ag, dx) },
+                        ::ris_core::__private::LaneCode::Portable => {}
+                    }
                 }
+                self.rhs_portable(x, ag, dx);
             }
-            self.rhs_portable(x, ag, dx);
-        }
 
-        /// Which code [`Self::rhs_fixed`] and [`Self::jacobian_fixed`] run on this CPU.
-        pub fn lane_code(&self) -> ::ris_core::__private::LaneCode {
-            self.simd
-        }
-
-        /// The model running `code` instead of the best this CPU has (for tests and
-        /// benchmarks); `None` if the CPU lacks it.
-        pub fn with_lane_code(mut self, code: ::ris_core::__private::LaneCode) -> Option<Self> {
-            if code > ::ris_core::__private::LaneCode::detect() {
-                return None;
+            /// Which code [`Self::rhs_fixed`] and [`Self::jacobian_fixed`] run on this CPU.
+            pub fn lane_code(&self) -> ::ris_core::__private::LaneCode {
+                self.simd
             }
-            self.simd = code;
-            Some(self)
-        }
 
+            /// The model running `code` instead of the best this CPU has (for tests and
+            /// benchmarks); `None` if the CPU lacks it.
+            pub fn with_lane_code(mut self, code: ::ris_core::__private::LaneCode) -> Option<Self> {
+                if code > ::ris_core::__private::LaneCode::detect() {
+                    return None;
+                }
+                self.simd = code;
+                Some(self)
+            }
         }
     }
 
@@ -286,13 +282,12 @@ impl Model<'_> {
     fn rhs_portable(&self, rhs: &TokenStream) -> TokenStream {
         let ns = self.ns;
         quote! {
-        /// [`Self::rhs_fixed`] for any CPU: every bearing unrolled, scalar.
-        #[doc(hidden)]
-        #[inline]
-        pub fn rhs_portable(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
-            #rhs
-        }
-
+            /// [`Self::rhs_fixed`] for any CPU: every bearing unrolled, scalar.
+            #[doc(hidden)]
+            #[inline]
+            pub fn rhs_portable(&self, x: &[f64; #ns], ag: [f64; 2], dx: &mut [f64; #ns]) {
+                #rhs
+            }
         }
     }
 
@@ -300,10 +295,10 @@ impl Model<'_> {
     fn energy(&self, energy: &TokenStream) -> TokenStream {
         let ns = self.ns;
         quote! {
-        /// [kinetic, potential] energy relative to the floor (J), from the derived T and V.
-        pub fn energy_fixed(&self, x: &[f64; #ns]) -> [f64; 2] {
-            #energy
-        }
+            /// [kinetic, potential] energy relative to the floor (J), from the derived T and V.
+            pub fn energy_fixed(&self, x: &[f64; #ns]) -> [f64; 2] {
+                #energy
+            }
         }
     }
 
@@ -342,46 +337,47 @@ impl Model<'_> {
             "compiled"
         };
         quote! {
-        impl ::ris_core::__private::Model for #name {
-            fn name(&self) -> &'static str {
-                #model_name
+            impl ::ris_core::__private::Model for #name {
+                fn name(&self) -> &'static str {
+                    #model_name
+                }
+                fn geometry(&self) -> &::ris_core::__private::Geometry {
+                    &self.geom
+                }
+                fn n_states(&self) -> usize {
+                    #ns
+                }
+                #[inline]
+                fn rhs(&self, x: &[f64], ag: [f64; 2], dx: &mut [f64]) {
+                    let x: &[f64; #ns] = x.try_into().expect("state length");
+                    let dx: &mut [f64; #ns] = dx.try_into().expect("state length");
+                    self.rhs_fixed(x, ag, dx);
+                }
+                fn jacobian(&self, x: &[f64], ag: [f64; 2], jac: &mut ::ris_core::__private::DMatrix<f64>) -> bool {
+                    self.jacobian_fixed(x.try_into().expect("state length"), ag, jac);
+                    true
+                }
+                fn param_jacobian(&self, x: &[f64], ag: [f64; 2], out: &mut ::ris_core::__private::DMatrix<f64>) -> bool {
+                    self.param_jacobian_fixed(x.try_into().expect("state length"), ag, out);
+                    true
+                }
+                fn param_names(&self) -> &'static [&'static str] {
+                    &Self::PARAM_JACOBIAN_NAMES
+                }
+                fn energy(&self, x: &[f64]) -> ::ris_core::__private::Energy {
+                    let [kinetic, potential] = self.energy_fixed(x.try_into().expect("state length"));
+                    ::ris_core::__private::Energy { kinetic, potential }
+                }
             }
-            fn geometry(&self) -> &::ris_core::__private::Geometry {
-                &self.geom
-            }
-            fn n_states(&self) -> usize {
-                #ns
-            }
-            #[inline]
-            fn rhs(&self, x: &[f64], ag: [f64; 2], dx: &mut [f64]) {
-                let x: &[f64; #ns] = x.try_into().expect("state length");
-                let dx: &mut [f64; #ns] = dx.try_into().expect("state length");
-                self.rhs_fixed(x, ag, dx);
-            }
-            fn jacobian(&self, x: &[f64], ag: [f64; 2], jac: &mut ::ris_core::__private::DMatrix<f64>) -> bool {
-                self.jacobian_fixed(x.try_into().expect("state length"), ag, jac);
-                true
-            }
-            fn param_jacobian(&self, x: &[f64], ag: [f64; 2], out: &mut ::ris_core::__private::DMatrix<f64>) -> bool {
-                self.param_jacobian_fixed(x.try_into().expect("state length"), ag, out);
-                true
-            }
-            fn param_names(&self) -> &'static [&'static str] {
-                &Self::PARAM_JACOBIAN_NAMES
-            }
-            fn energy(&self, x: &[f64]) -> ::ris_core::__private::Energy {
-                let [kinetic, potential] = self.energy_fixed(x.try_into().expect("state length"));
-                ::ris_core::__private::Energy { kinetic, potential }
-            }
-        }
         }
     }
 }
 
 /// `{base}_fixed` (into an n × cols matrix), which runs `{base}_portable` (the column-major
 /// `body`, writing `js` for the state Jacobian and `os` otherwise) or, where the CPU has
-/// AVX2, the same code compiled for it: the same bits in fewer instructions (the
-/// three-operand forms need no register copies), since Rust never fuses multiply-adds.
+/// them, the lane code (with `lanes`) or else the same code compiled for AVX2: the same
+/// bits in fewer instructions (the three-operand forms need no register copies), since
+/// Rust never fuses multiply-adds.
 fn dispatched(
     base: &str,
     doc: &str,

@@ -175,7 +175,7 @@ pub struct Array {
     pub forcing: [Id; 3],
     /// The ball rates ṙ, two per bearing.
     pub rates: Vec<Id>,
-    /// ∂b/∂x, ∂A/∂x and ∂ṙ/∂x (rows: entries; columns: states).
+    /// ∂b/∂x (rows: entries; columns: states).
     pub d_forcing: Vec<Vec<Id>>,
     /// ∂A/∂x.
     pub d_mass: Vec<Vec<Id>>,
