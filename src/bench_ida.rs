@@ -51,10 +51,7 @@ impl ModelVisitor for Bare<'_> {
                 .unwrap_or_default()
         } else {
             use ris_core::integrate::{Dopri5, Dopri5Settings, Integrator};
-            let mut d = Dopri5::new(Dopri5Settings {
-                kinks: self.opts.kinks,
-                ..Dopri5Settings::with_tol(self.opts.tol.clone())
-            });
+            let mut d = Dopri5::new(Dopri5Settings::new(self.opts.step.clone()));
             d.integrate(
                 &Forced::new(m, &ground),
                 0.0,
@@ -119,7 +116,7 @@ pub fn run(a: Args) -> Result<()> {
     let base = System::default();
     let mut opts = SimOptions::new(rec.duration());
     opts.method = a.method;
-    opts.tol = Tolerances::new(a.rtol, a.rtol * 1e-3);
+    opts.step.tol = Tolerances::new(a.rtol, a.rtol * 1e-3);
     faer::set_global_parallelism(faer::Par::Seq);
     let points = grid.points(1);
     let start = Instant::now();
@@ -178,10 +175,7 @@ pub fn run(a: Args) -> Result<()> {
             let full = best(&opts, true);
             let integ = best(&opts, false);
             let no_kinks = best(
-                &SimOptions {
-                    kinks: false,
-                    ..opts.clone()
-                },
+                &opts.clone().with_step(opts.step.clone().with_kinks(false)),
                 false,
             );
             let ns = rhs_ns(&sys);
@@ -202,7 +196,7 @@ pub fn run(a: Args) -> Result<()> {
         out["breakdown_scale_0p5_ey_0p12"] = json!(breakdown);
         // accuracy: peaks against a tight reference, runs without impact
         let mut ref_opts = opts.clone();
-        ref_opts.tol = Tolerances::new(a.reference_rtol, a.reference_rtol * 1e-3);
+        ref_opts.step.tol = Tolerances::new(a.reference_rtol, a.reference_rtol * 1e-3);
         let sample: Vec<&Point> = points
             .iter()
             .filter(|p| p.scale <= 0.6 && (p.scale * 20.0).round() as i64 % 3 == 0)
@@ -234,10 +228,7 @@ pub fn run(a: Args) -> Result<()> {
         let mut lengths = Vec::new();
         for times in [1, 2, 4] {
             let r = repeated(&rec, times);
-            let o = SimOptions {
-                duration: r.duration(),
-                ..opts.clone()
-            };
+            let o = opts.clone().with_duration(r.duration());
             let sys = System {
                 cabinets: 2,
                 ey_m: 0.12,

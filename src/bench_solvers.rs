@@ -1,7 +1,7 @@
 //! `ris bench solvers`: the work-precision study of the integrators.
 
 use anyhow::{Context, Result};
-use ris_core::integrate::{DenseOutput, Observer, Tolerances};
+use ris_core::integrate::{DenseOutput, Observer, StepSettings, Tolerances};
 use ris_core::model::{ModelChoice, ModelVisitor, with_model};
 use ris_core::record::{Excitation, Record, builtin};
 use ris_core::{Method, Model, SimOptions, SimResult, System, simulate};
@@ -122,15 +122,11 @@ pub fn run(a: Args) -> Result<()> {
             let mut sys = System::with_cabinets(n);
             sys.ey_m = 0.12;
             sys.bowl.lip_slope = so;
-            let base = SimOptions {
-                duration: a.duration,
-                ..SimOptions::new(a.duration)
-            };
+            let base = SimOptions::new(a.duration);
             let reference = {
-                let o = SimOptions {
-                    tol: Tolerances::new(1e-11, 1e-14),
-                    ..base.clone()
-                };
+                let o = base
+                    .clone()
+                    .with_step(StepSettings::new(Tolerances::new(1e-11, 1e-14)));
                 with_model(
                     &sys,
                     ModelChoice::Auto,
@@ -149,12 +145,10 @@ pub fn run(a: Args) -> Result<()> {
                     let mut best: Vec<Option<Outcome>> = Method::ALL.iter().map(|_| None).collect();
                     for _round in 0..3 {
                         for (mi, &method) in Method::ALL.iter().enumerate() {
-                            let o = SimOptions {
-                                method,
-                                kinks,
-                                tol: Tolerances::new(rtol, rtol * 1e-3),
-                                ..base.clone()
-                            };
+                            let o = base.clone().with_method(method).with_step(
+                                StepSettings::new(Tolerances::new(rtol, rtol * 1e-3))
+                                    .with_kinks(kinks),
+                            );
                             let trace = !a.quick
                                 && so == 1e4
                                 && n == 2

@@ -239,9 +239,9 @@ fn study(a: RunArgs) -> Result<()> {
         .count();
     let mut opts = SimOptions::new(0.0);
     opts.method = a.method;
-    opts.tol = tol;
-    opts.kinks = a.kinks == "on";
-    opts.max_steps = a.max_steps;
+    opts.step.tol = tol;
+    opts.step.kinks = a.kinks == "on";
+    opts.step.max_steps = a.max_steps;
     let choice = a.model.unwrap_or_default();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.unwrap_or(0))

@@ -170,11 +170,11 @@ impl<S: Signal> ModelVisitor for Run<'_, S> {
         } = self;
         let mut opts = SimOptions::new(duration);
         opts.method = a.method;
-        opts.tol = a.tol.tolerances()?;
+        opts.step.tol = a.tol.tolerances()?;
         opts.peak_interval = a.peak_dt;
-        opts.kinks = a.kinks == "on";
+        opts.step.kinks = a.kinks == "on";
         opts.peak_sampling = a.peaks;
-        opts.max_steps = a.max_steps;
+        opts.step.max_steps = a.max_steps;
         if let Some(s) = &a.initial_state {
             opts.x0 = Some(parse_vector(s, "--initial-state")?);
         }

@@ -174,7 +174,7 @@ fn floor(a: FloorArgs) -> Result<()> {
         ..System::default()
     };
     let mut opts = SimOptions::new(a.duration);
-    opts.tol = Tolerances::new(1e-8, 1e-11);
+    opts.step.tol = Tolerances::new(1e-8, 1e-11);
     let (rec, cal) = calibrate(
         &unit.record,
         &sys,

@@ -6,7 +6,7 @@
 
 use ris_core::damping::DampingModel;
 use ris_core::integrate::{
-    DenseOutput, Dopri5, Dopri5Settings, Integrator, NoObserver, Observer, Tolerances,
+    DenseOutput, Dopri5, Dopri5Settings, Integrator, NoObserver, Observer, StepSettings, Tolerances,
 };
 use ris_core::model::{BALLS, Forced};
 use ris_core::record::{Excitation, Still, TablePulse};
@@ -73,7 +73,10 @@ fn displaced(g: &Geometry, u: [f64; 2], theta: f64, v: [f64; 3]) -> Vec<f64> {
 }
 
 fn free_run<M: Model, O: Observer>(model: &M, x0: &[f64], t_end: f64, rtol: f64, obs: &mut O) {
-    let mut d = Dopri5::new(Dopri5Settings::with_tol(Tolerances::new(rtol, rtol * 1e-3)));
+    let mut d = Dopri5::new(Dopri5Settings::new(StepSettings::new(Tolerances::new(
+        rtol,
+        rtol * 1e-3,
+    ))));
     d.integrate(&Forced::new(model, Still), 0.0, x0, t_end, obs)
         .unwrap();
 }
@@ -390,7 +393,7 @@ fn ball_model_jacobian_agrees_with_central_differences() {
 fn the_response_converges_linearly_to_the_massless_model() {
     let pulse = Excitation::new(TablePulse::default(), 1.0, 90.0);
     let mut opts = SimOptions::new(8.0);
-    opts.tol = Tolerances::new(1e-11, 1e-14);
+    opts.step.tol = Tolerances::new(1e-11, 1e-14);
     let plain = simulate(
         &Plain3::new(&system(3, 0.0)).unwrap(),
         &pulse,

@@ -12,7 +12,7 @@ use crate::params::{Param, apply, chain};
 use crate::record::{Channel, FreeResponseRecord, GRAVITY};
 use nalgebra::DMatrix;
 use ris_core::integrate::{
-    DenseOutput, Dopri5, Dopri5Settings, Integrator, Observer, OdeProblem, Tolerances,
+    DenseOutput, Dopri5, Dopri5Settings, Integrator, Observer, OdeProblem, StepSettings, Tolerances,
 };
 use ris_core::model::{ModelChoice, ModelVisitor, kink_functions, with_model};
 use ris_core::record::{Excitation, GroundMotion, Interpolated, Record};
@@ -167,7 +167,7 @@ impl ModelVisitor for Simulate<'_> {
         };
         // the array is at rest on the bowls' centres at the record's first sample
         let t0 = self.rec.time[0];
-        let settings = Dopri5Settings::with_tol(self.tol.clone());
+        let settings = Dopri5Settings::new(StepSettings::new(self.tol.clone()));
         let p = if self.chain.is_some() { self.p } else { 0 };
         let m = n * (1 + p);
         let mut sampler = Sampler::new(times, m);

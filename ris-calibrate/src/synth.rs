@@ -4,7 +4,7 @@
 use crate::error::{Error, Result};
 use crate::record::{Channel, FreeResponseRecord, GRAVITY};
 use crate::residuals::Sampler;
-use ris_core::integrate::{Dopri5, Dopri5Settings, Integrator, Tolerances};
+use ris_core::integrate::{Dopri5, Dopri5Settings, Integrator, StepSettings, Tolerances};
 use ris_core::model::{Forced, ModelChoice, ModelVisitor, with_model};
 use ris_core::record::{Excitation, GroundMotion, Interpolation, Record, TablePulse};
 use ris_core::{Model, System};
@@ -86,7 +86,9 @@ impl<G: GroundMotion> ModelVisitor for Run<'_, G> {
     type Output = Result<Histories>;
     fn visit<M: Model>(self, m: &M) -> Self::Output {
         let mut obs = Sampler::new(self.times, 6);
-        let mut d = Dopri5::new(Dopri5Settings::with_tol(Tolerances::new(1e-11, 1e-14)));
+        let mut d = Dopri5::new(Dopri5Settings::new(StepSettings::new(Tolerances::new(
+            1e-11, 1e-14,
+        ))));
         d.integrate(
             &Forced::new(m, &self.ground),
             0.0,

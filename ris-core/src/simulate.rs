@@ -3,7 +3,7 @@
 use crate::error::Result;
 use crate::integrate::{
     Auto, Dopri5, Dopri5Settings, ImplicitSettings, Integrator, Observer, Radau5, Rodas4, Stats,
-    Tolerances,
+    StepSettings,
 };
 use crate::linalg::SolverKind;
 use crate::model::{Forced, Model};
@@ -70,25 +70,24 @@ impl FromStr for Method {
 
 /// Options of one simulation, with defaults.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct SimOptions {
     /// Integration method (default dopri5).
     pub method: Method,
-    /// Tolerances (default rtol 1e-6, atol 1e-9).
-    pub tol: Tolerances,
+    /// The integrator's common settings: tolerances, step limits, step budget, kinks
+    /// (default [`StepSettings::default`]: rtol 1e-6, atol 1e-9, kinks on, 10 000 000 steps).
+    pub step: StepSettings,
     /// End time (s).
     pub duration: f64,
     /// Largest spacing of the samples the peaks are taken over (default 1 ms).
     pub peak_interval: f64,
     /// Initial state (default zero).
     pub x0: Option<Vec<f64>>,
-    /// End steps on the bowl's kinks (default true).
-    pub kinks: bool,
-    /// Linear solver of the implicit methods (default: block-arrow).
+    /// Linear solver of the implicit methods (default [`SolverKind::Auto`]: block-arrow,
+    /// which the RIS models declare).
     pub solver: SolverKind,
     /// How the peaks' accelerations are sampled (default: from the dense output).
     pub peak_sampling: PeakSampling,
-    /// Step budget, accepted and rejected (default 10 000 000).
-    pub max_steps: usize,
 }
 
 impl SimOptions {
@@ -96,15 +95,55 @@ impl SimOptions {
     pub fn new(duration: f64) -> Self {
         Self {
             method: Method::Dopri5,
-            tol: Tolerances::default(),
+            step: StepSettings::default(),
             duration,
             peak_interval: 1e-3,
             x0: None,
-            kinks: true,
             solver: SolverKind::Auto,
             peak_sampling: PeakSampling::Dense,
-            max_steps: 10_000_000,
         }
+    }
+
+    /// With this method.
+    pub fn with_method(mut self, method: Method) -> Self {
+        self.method = method;
+        self
+    }
+
+    /// With these common integrator settings.
+    pub fn with_step(mut self, step: StepSettings) -> Self {
+        self.step = step;
+        self
+    }
+
+    /// With this end time (s).
+    pub fn with_duration(mut self, duration: f64) -> Self {
+        self.duration = duration;
+        self
+    }
+
+    /// With this largest spacing of the peaks' samples (s).
+    pub fn with_peak_interval(mut self, peak_interval: f64) -> Self {
+        self.peak_interval = peak_interval;
+        self
+    }
+
+    /// With this initial state (`None`: zero).
+    pub fn with_x0(mut self, x0: Option<Vec<f64>>) -> Self {
+        self.x0 = x0;
+        self
+    }
+
+    /// With this linear solver for the implicit methods.
+    pub fn with_solver(mut self, solver: SolverKind) -> Self {
+        self.solver = solver;
+        self
+    }
+
+    /// With this sampling of the peaks' accelerations.
+    pub fn with_peak_sampling(mut self, peak_sampling: PeakSampling) -> Self {
+        self.peak_sampling = peak_sampling;
+        self
     }
 }
 
@@ -165,20 +204,11 @@ pub fn simulate<M: Model, G: GroundMotion, O: Observer + ?Sized>(
     let mut tracker = PeakTracker::new(model, ground, opts.peak_interval, opts.peak_sampling);
     let start = Instant::now();
     let mut obs = (&mut tracker, observer);
-    let implicit = ImplicitSettings {
-        kinks: opts.kinks,
-        solver: opts.solver,
-        max_steps: opts.max_steps,
-        ..ImplicitSettings::with_tol(opts.tol.clone())
-    };
+    let implicit = ImplicitSettings::new(opts.step.clone()).with_solver(opts.solver);
     let (t0, t1) = (0.0, opts.duration);
     let outcome = match opts.method {
         Method::Dopri5 => {
-            let mut solver = Dopri5::new(Dopri5Settings {
-                kinks: opts.kinks,
-                max_steps: opts.max_steps,
-                ..Dopri5Settings::with_tol(opts.tol.clone())
-            });
+            let mut solver = Dopri5::new(Dopri5Settings::new(opts.step.clone()));
             solver.integrate(&problem, t0, &x0, t1, &mut obs)
         }
         Method::Radau5 => Radau5::new(implicit).integrate(&problem, t0, &x0, t1, &mut obs),

@@ -324,7 +324,7 @@ fn derived_energy_equals_the_reference_energy() {
 fn whole_simulations_agree_to_the_integrators_tolerance() {
     let pulse = Excitation::new(TablePulse::default(), 1.0, 30.0);
     let mut opts = SimOptions::new(8.0);
-    opts.tol = ris_core::integrate::Tolerances::new(1e-9, 1e-12);
+    opts.step.tol = ris_core::integrate::Tolerances::new(1e-9, 1e-12);
     // accelerations from each model's own rhs at the samples (the interpolant's derivative
     // would compare the two runs' interpolation errors)
     opts.peak_sampling = ris_core::response::PeakSampling::Model;

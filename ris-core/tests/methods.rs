@@ -1,7 +1,7 @@
 //! The integration methods on the RIS model: they agree through impacts within their
 //! tolerances, `auto` succeeds wherever a fixed method does, and failures say where.
 
-use ris_core::integrate::Tolerances;
+use ris_core::integrate::{StepSettings, Tolerances};
 use ris_core::model::compiled::{Compiled1, Compiled2, Compiled8};
 use ris_core::record::{Excitation, builtin};
 use ris_core::{Method, Model, SimOptions, SimResult, System, simulate};
@@ -15,11 +15,9 @@ fn run<M: Model>(
 ) -> ris_core::Result<SimResult> {
     let rec = builtin::surrogate();
     let g = Excitation::new(&rec, scale, 0.0);
-    let opts = SimOptions {
-        method,
-        tol: Tolerances::new(rtol, rtol * 1e-3),
-        ..SimOptions::new(duration)
-    };
+    let opts = SimOptions::new(duration)
+        .with_method(method)
+        .with_step(StepSettings::new(Tolerances::new(rtol, rtol * 1e-3)));
     simulate(m, &g, &opts, &mut ris_core::integrate::NoObserver)
 }
 
@@ -98,11 +96,9 @@ fn a_failure_names_the_time_the_method_and_the_bearing_in_the_impact_region() {
     let rec = builtin::surrogate();
     let g = Excitation::new(&rec, 1.0, 0.0);
     for method in Method::ALL {
-        let opts = SimOptions {
-            method,
-            max_steps: 3500,
-            ..SimOptions::new(30.0)
-        };
+        let opts = SimOptions::new(30.0)
+            .with_method(method)
+            .with_step(StepSettings::default().with_max_steps(3500));
         let e = simulate(&m, &g, &opts, &mut ris_core::integrate::NoObserver)
             .unwrap_err()
             .to_string();
@@ -127,11 +123,8 @@ fn locating_kinks_makes_dormand_prince_more_accurate_not_less() {
     let m = Compiled2::new(&System::with_cabinets(2)).unwrap();
     let pulse = Excitation::new(ris_core::record::TablePulse::default(), 1.0, 90.0);
     let go = |rtol: f64, kinks: bool| {
-        let opts = SimOptions {
-            tol: Tolerances::new(rtol, rtol * 1e-3),
-            kinks,
-            ..SimOptions::new(20.0)
-        };
+        let opts = SimOptions::new(20.0)
+            .with_step(StepSettings::new(Tolerances::new(rtol, rtol * 1e-3)).with_kinks(kinks));
         simulate(&m, &pulse, &opts, &mut ris_core::integrate::NoObserver).unwrap()
     };
     let reference = go(1e-11, true).peaks;

@@ -2,7 +2,7 @@
 //! conservation, symmetry, and the known periods. Each fails if the physics is wrong.
 
 use ris_core::damping::DampingModel;
-use ris_core::integrate::{Dopri5, Dopri5Settings, Integrator, Observer, Tolerances};
+use ris_core::integrate::{Dopri5, Dopri5Settings, Integrator, Observer, StepSettings, Tolerances};
 use ris_core::model::{BALLS, Forced};
 use ris_core::record::{Excitation, Still, TablePulse};
 use ris_core::response::{Sampler, bearing_displacement_vector, energy, half_cycles};
@@ -40,7 +40,10 @@ fn run<O: Observer>(
     rtol: f64,
     obs: &mut O,
 ) -> Vec<f64> {
-    let mut d = Dopri5::new(Dopri5Settings::with_tol(Tolerances::new(rtol, rtol * 1e-3)));
+    let mut d = Dopri5::new(Dopri5Settings::new(StepSettings::new(Tolerances::new(
+        rtol,
+        rtol * 1e-3,
+    ))));
     d.integrate(&Forced::new(model, Still), 0.0, x0, t_end, obs)
         .unwrap()
         .y

@@ -34,15 +34,10 @@ pub struct Auto {
 }
 
 impl Auto {
-    /// An automatic integrator with these settings (tolerances, kinks, solver).
+    /// An automatic integrator with these settings: both methods take their common
+    /// [`ImplicitSettings::step`], Dormand–Prince its default controller.
     pub fn new(settings: ImplicitSettings) -> Self {
-        let explicit = Dopri5::new(Dopri5Settings {
-            tol: settings.tol.clone(),
-            h_max: settings.h_max,
-            kinks: settings.kinks,
-            max_steps: settings.max_steps,
-            ..Dopri5Settings::default()
-        });
+        let explicit = Dopri5::new(Dopri5Settings::new(settings.step.clone()));
         Self {
             explicit,
             implicit: Rodas4::new(settings.clone()),
@@ -63,11 +58,11 @@ impl Auto {
         };
         match to {
             Mode::Explicit => {
-                self.explicit.settings.h_init = Some(h);
+                self.explicit.settings.step.h_init = Some(h);
                 self.explicit.begin(p, t, &y, stats);
             }
             Mode::Implicit => {
-                self.implicit.settings.h_init = Some(h);
+                self.implicit.settings.step.h_init = Some(h);
                 self.implicit.begin(p, t, &y, stats);
             }
         }
@@ -84,6 +79,11 @@ impl Stepper for Auto {
         "auto(dopri5+rodas4)"
     }
 
+    fn prepare<P: OdeProblem + ?Sized>(&mut self, p: &P) -> Result<()> {
+        self.explicit.prepare(p)?;
+        self.implicit.prepare(p)
+    }
+
     fn begin<P: OdeProblem + ?Sized>(
         &mut self,
         p: &P,
@@ -95,7 +95,7 @@ impl Stepper for Auto {
         self.dense_from = Mode::Explicit;
         self.stiff_count = 0;
         self.nonstiff_count = 0;
-        self.explicit.settings.h_init = self.settings.h_init;
+        self.explicit.settings.step.h_init = self.settings.step.h_init;
         self.explicit.begin(p, t0, y0, stats)
     }
 
@@ -205,8 +205,7 @@ impl Integrator for Auto {
         t_end: f64,
         observer: &mut O,
     ) -> Result<Outcome> {
-        let params = self.settings.drive_params();
-        let tol = self.settings.tol.clone();
-        drive(self, p, t0, y0, t_end, &params, &tol, observer)
+        let params = self.settings.step.clone();
+        drive(self, p, t0, y0, t_end, &params, observer)
     }
 }

@@ -9,58 +9,51 @@
 //! costs no extra evaluation. Hairer's stiffness test (h|λ| from the last two stages)
 //! runs on every step; [`Dopri5::stiffness`] reports it for automatic method choice.
 
-use super::driver::{Attempt, DriveParams, Stepper, drive};
+use super::driver::{Attempt, Stepper, drive};
 use super::{
-    DenseOutput, Integrator, Observer, OdeProblem, Outcome, Stats, Tolerances, error_norm,
+    DenseOutput, Integrator, Observer, OdeProblem, Outcome, Stats, StepSettings, error_norm,
 };
 use crate::error::Result;
 
 /// Settings of [`Dopri5`], with documented defaults.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct Dopri5Settings {
-    /// Tolerances (default rtol 1e-6, atol 1e-9).
-    pub tol: Tolerances,
-    /// Initial step; `None` picks one by Hairer's `hinit` (default).
-    pub h_init: Option<f64>,
-    /// Largest step (default: unbounded).
-    pub h_max: f64,
-    /// Step budget (default 10 000 000).
-    pub max_steps: usize,
-    /// Safety factor of the controller (default 0.9).
-    pub safety: f64,
+    /// What every method shares (default [`StepSettings::default`]; without `h_init`, the
+    /// first step is Hairer's `hinit`).
+    pub step: StepSettings,
     /// PI controller's β (default 0.04; 0 gives the classical I controller).
     pub beta: f64,
-    /// Bounds on h_new/h: (default 0.2, 10).
+    /// Bounds on h_new/h (default 0.2, 10).
     pub factor_bounds: (f64, f64),
-    /// Take fixed steps of this size with no error control (for convergence studies).
-    pub fixed_step: Option<f64>,
-    /// End steps on the problem's kinks (default true).
-    pub kinks: bool,
 }
 
 impl Default for Dopri5Settings {
     fn default() -> Self {
-        Self {
-            tol: Tolerances::default(),
-            h_init: None,
-            h_max: f64::INFINITY,
-            max_steps: 10_000_000,
-            safety: 0.9,
-            beta: 0.04,
-            factor_bounds: (0.2, 10.0),
-            fixed_step: None,
-            kinks: true,
-        }
+        Self::new(StepSettings::default())
     }
 }
 
 impl Dopri5Settings {
-    /// Default settings with these tolerances.
-    pub fn with_tol(tol: Tolerances) -> Self {
+    /// These common settings, with the default controller.
+    pub fn new(step: StepSettings) -> Self {
         Self {
-            tol,
-            ..Self::default()
+            step,
+            beta: 0.04,
+            factor_bounds: (0.2, 10.0),
         }
+    }
+
+    /// With this PI controller β.
+    pub fn with_beta(mut self, beta: f64) -> Self {
+        self.beta = beta;
+        self
+    }
+
+    /// With these bounds on h_new/h.
+    pub fn with_factor_bounds(mut self, factor_bounds: (f64, f64)) -> Self {
+        self.factor_bounds = factor_bounds;
+        self
     }
 }
 
@@ -202,7 +195,7 @@ impl Dopri5 {
 
     /// Hairer's initial step guess from f(t0, y0) in `k[0]`.
     fn initial_step<P: OdeProblem + ?Sized>(&mut self, p: &P, t0: f64, stats: &mut Stats) -> f64 {
-        let tol = &self.settings.tol;
+        let tol = &self.settings.step.tol;
         let n = self.y.len();
         let (mut dnf, mut dny) = (0.0, 0.0);
         for i in 0..n {
@@ -215,7 +208,7 @@ impl Dopri5 {
         } else {
             (dny / dnf).sqrt() * 0.01
         };
-        h = h.min(self.settings.h_max);
+        h = h.min(self.settings.step.h_max);
         for i in 0..n {
             self.y_stage[i] = self.y[i] + h * self.k[0][i];
         }
@@ -233,7 +226,7 @@ impl Dopri5 {
         } else {
             (0.01 / der12).powf(0.2)
         };
-        (100.0 * h).min(h1).min(self.settings.h_max)
+        (100.0 * h).min(h1).min(self.settings.step.h_max)
     }
 
     /// The six stages after k[0] for a step h from (t, y); returns the error norm.
@@ -285,7 +278,7 @@ impl Dopri5 {
                     + E6 * k[5][i]
                     + E7 * k[6][i]);
         }
-        error_norm(&self.err, y, yn, &self.settings.tol)
+        error_norm(&self.err, y, yn, &self.settings.step.tol)
     }
 
     fn build_dense(&mut self, t: f64, t_new: f64, h: f64) {
@@ -311,14 +304,6 @@ impl Dopri5 {
                     + D5 * k[4][i]
                     + D6 * k[5][i]
                     + D7 * k[6][i]);
-        }
-    }
-
-    fn drive_params(&self) -> DriveParams {
-        DriveParams {
-            h_max: self.settings.h_max,
-            max_steps: self.settings.max_steps,
-            kinks: self.settings.kinks,
         }
     }
 }
@@ -347,7 +332,7 @@ impl Stepper for Dopri5 {
         self.stiff_h_lambda = 0.0;
         p.rhs(t0, &self.y, &mut self.k[0]);
         stats.rhs_evals += 1;
-        match (self.settings.fixed_step, self.settings.h_init) {
+        match (self.settings.step.fixed_step, self.settings.step.h_init) {
             (Some(h), _) | (None, Some(h)) => h,
             (None, None) => self.initial_step(p, t0, stats),
         }
@@ -361,8 +346,8 @@ impl Stepper for Dopri5 {
         stats: &mut Stats,
     ) -> Attempt {
         let s = &self.settings;
-        let (safety, beta, (fmin, fmax)) = (s.safety, s.beta, s.factor_bounds);
-        let fixed = s.fixed_step;
+        let (safety, beta, (fmin, fmax)) = (s.step.safety, s.beta, s.factor_bounds);
+        let fixed = s.step.fixed_step;
         let err = self.stages(p, self.t, h, t_new);
         stats.rhs_evals += 6;
         let expo = 0.2 - 0.75 * beta;
@@ -443,15 +428,14 @@ impl Integrator for Dopri5 {
         t_end: f64,
         observer: &mut O,
     ) -> Result<Outcome> {
-        let params = self.drive_params();
-        let tol = self.settings.tol.clone();
-        drive(self, p, t0, y0, t_end, &params, &tol, observer)
+        let params = self.settings.step.clone();
+        drive(self, p, t0, y0, t_end, &params, observer)
     }
 }
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::integrate::NoObserver;
+    use crate::integrate::{NoObserver, Tolerances};
 
     /// y'' = −y, y(0) = 0, y'(0) = 1: y = sin t.
     struct Harmonic;
@@ -477,10 +461,9 @@ mod tests {
     }
 
     fn fixed(h: f64) -> Dopri5 {
-        Dopri5::new(Dopri5Settings {
-            fixed_step: Some(h),
-            ..Default::default()
-        })
+        Dopri5::new(Dopri5Settings::new(
+            StepSettings::default().with_fixed_step(Some(h)),
+        ))
     }
 
     fn observed_orders<P: OdeProblem>(
@@ -533,7 +516,10 @@ mod tests {
     fn adaptive_meets_tolerance_and_error_scales_with_it() {
         let mut last = f64::INFINITY;
         for rtol in [1e-4, 1e-6, 1e-8, 1e-10] {
-            let mut d = Dopri5::new(Dopri5Settings::with_tol(Tolerances::new(rtol, rtol * 1e-3)));
+            let mut d = Dopri5::new(Dopri5Settings::new(StepSettings::new(Tolerances::new(
+                rtol,
+                rtol * 1e-3,
+            ))));
             let out = d
                 .integrate(&ExpSin, 0.0, &[1.0], 10.0, &mut NoObserver)
                 .unwrap();
@@ -617,7 +603,9 @@ mod tests {
     #[test]
     fn dense_output_is_accurate_between_steps() {
         let mut c = Check { max_err: 0.0 };
-        let mut d = Dopri5::new(Dopri5Settings::with_tol(Tolerances::new(1e-8, 1e-10)));
+        let mut d = Dopri5::new(Dopri5Settings::new(StepSettings::new(Tolerances::new(
+            1e-8, 1e-10,
+        ))));
         d.integrate(&Harmonic, 0.0, &[0.0, 1.0], 20.0, &mut c)
             .unwrap();
         assert!(c.max_err < 1e-6, "{}", c.max_err);

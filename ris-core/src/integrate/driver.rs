@@ -14,7 +14,7 @@
 //! function whose root lies at the very start of a step is treated as already crossed (a
 //! ball resting on a boundary does not stall the integration).
 
-use super::{DenseOutput, Observer, OdeProblem, Outcome, Stats, Tolerances};
+use super::{DenseOutput, Observer, OdeProblem, Outcome, Stats, StepSettings};
 use crate::error::{Error, Result};
 
 /// What one attempted step came to.
@@ -36,6 +36,12 @@ pub enum Attempt {
 pub trait Stepper {
     /// The method's full name, as reported in outputs.
     fn method_name(&self) -> &'static str;
+    /// Checks the settings against the problem and sets up what depends on its declared
+    /// structure (the implicit methods' linear solvers); [`drive`] calls it once, before
+    /// [`Stepper::begin`]. Without it the implicit methods solve with dense LU.
+    fn prepare<P: OdeProblem + ?Sized>(&mut self, _p: &P) -> Result<()> {
+        Ok(())
+    }
     /// Begins at (t0, y0); returns the first step size to try.
     fn begin<P: OdeProblem + ?Sized>(
         &mut self,
@@ -77,27 +83,6 @@ pub trait Stepper {
     fn y(&self) -> &[f64];
 }
 
-/// The loop's settings (each method's settings supply them).
-#[derive(Clone, Debug, PartialEq)]
-pub struct DriveParams {
-    /// Largest step.
-    pub h_max: f64,
-    /// Step budget (accepted + rejected).
-    pub max_steps: usize,
-    /// Whether to stop steps on kinks.
-    pub kinks: bool,
-}
-
-impl Default for DriveParams {
-    fn default() -> Self {
-        Self {
-            h_max: f64::INFINITY,
-            max_steps: 10_000_000,
-            kinks: true,
-        }
-    }
-}
-
 fn sign(v: f64) -> i8 {
     if v > 0.0 {
         1
@@ -108,15 +93,15 @@ fn sign(v: f64) -> i8 {
     }
 }
 
-/// Integrates from (t0, y0) to t_end with stepper `s`.
+/// Integrates from (t0, y0) to t_end with stepper `s`, under the tolerances' check, step
+/// limit, step budget and kink setting of `params` (the method's own [`StepSettings`]).
 pub fn drive<S, P, O>(
     s: &mut S,
     p: &P,
     t0: f64,
     y0: &[f64],
     t_end: f64,
-    params: &DriveParams,
-    tol: &Tolerances,
+    params: &StepSettings,
     observer: &mut O,
 ) -> Result<Outcome>
 where
@@ -125,13 +110,14 @@ where
     O: Observer + ?Sized,
 {
     let n = p.dim();
-    tol.validate(n)?;
+    params.tol.validate(n)?;
     if y0.len() != n {
         return Err(Error::invalid(
             "initial state",
             format!("need {n} values, got {}", y0.len()),
         ));
     }
+    s.prepare(p)?;
     let method = s.method_name();
     let mut stats = Stats::default();
     observer.start(t0, y0);

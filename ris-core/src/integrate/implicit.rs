@@ -1,63 +1,36 @@
 //! What the implicit methods share: the Jacobian (analytic, or forward differences when the
 //! problem has none), the first step, and their settings.
 
-use super::{OdeProblem, Stats, Tolerances};
+use super::{OdeProblem, Stats, StepSettings, Tolerances};
 use crate::linalg::SolverKind;
 use nalgebra::DMatrix;
 
-/// Settings of the implicit methods ([`super::Radau5`], [`super::Rodas4`]), with defaults.
-#[derive(Clone, Debug, PartialEq)]
+/// Settings of the implicit methods ([`super::Radau5`], [`super::Rodas4`], and
+/// [`super::Auto`], whose explicit method takes the same [`StepSettings`]), with defaults.
+#[derive(Clone, Debug, Default, PartialEq)]
+#[non_exhaustive]
 pub struct ImplicitSettings {
-    /// Tolerances (default rtol 1e-6, atol 1e-9).
-    pub tol: Tolerances,
-    /// Initial step; `None` estimates one (default).
-    pub h_init: Option<f64>,
-    /// Largest step (default: unbounded).
-    pub h_max: f64,
-    /// Step budget (default 10 000 000).
-    pub max_steps: usize,
-    /// Fixed steps of this size with no error control (for convergence studies).
-    pub fixed_step: Option<f64>,
-    /// End steps on the problem's kinks (default true).
-    pub kinks: bool,
-    /// The linear solver for the Newton matrices (default: block-arrow where the state is
-    /// shaped like an RIS model, dense LU otherwise).
+    /// What every method shares (default [`StepSettings::default`]).
+    pub step: StepSettings,
+    /// The linear solver for the Newton matrices (default [`SolverKind::Auto`]: chosen from
+    /// the problem's declared Jacobian structure; block-arrow on a problem that does not
+    /// declare the RIS structure is an error).
     pub solver: SolverKind,
-    /// Safety factor of the step-size controller (default 0.9).
-    pub safety: f64,
-}
-
-impl Default for ImplicitSettings {
-    fn default() -> Self {
-        Self {
-            tol: Tolerances::default(),
-            h_init: None,
-            h_max: f64::INFINITY,
-            max_steps: 10_000_000,
-            fixed_step: None,
-            kinks: true,
-            solver: SolverKind::Auto,
-            safety: 0.9,
-        }
-    }
 }
 
 impl ImplicitSettings {
-    /// Defaults with these tolerances.
-    pub fn with_tol(tol: Tolerances) -> Self {
+    /// These common settings, with the default solver choice.
+    pub fn new(step: StepSettings) -> Self {
         Self {
-            tol,
-            ..Self::default()
+            step,
+            solver: SolverKind::Auto,
         }
     }
 
-    /// What the shared driver needs from these settings.
-    pub(crate) fn drive_params(&self) -> super::driver::DriveParams {
-        super::driver::DriveParams {
-            h_max: self.h_max,
-            max_steps: self.max_steps,
-            kinks: self.kinks,
-        }
+    /// With this linear solver.
+    pub fn with_solver(mut self, solver: SolverKind) -> Self {
+        self.solver = solver;
+        self
     }
 }
 

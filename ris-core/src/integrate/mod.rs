@@ -2,10 +2,11 @@
 //! output, and the methods.
 //!
 //! Integrators see only an [`OdeProblem`] (state size, right-hand side, an optional
-//! Jacobian, the times where the right-hand side has kinks in t), so the generic and
-//! compiled RIS models, and any other system, integrate alike. Each accepted step is
-//! handed to an [`Observer`] as a [`DenseOutput`], which is how peaks and histories are
-//! taken between step points.
+//! Jacobian and its declared structure, the times where the right-hand side has kinks in
+//! t), so the generic and compiled RIS models, and any other system, integrate alike. Each
+//! accepted step is handed to an [`Observer`] as a [`DenseOutput`], which is how peaks and
+//! histories are taken between step points. Every method's settings embed one
+//! [`StepSettings`] (tolerances, step limits, kinks).
 
 pub mod auto;
 pub mod dopri5;
@@ -13,15 +14,19 @@ pub mod driver;
 pub mod implicit;
 pub mod radau5;
 pub mod rodas;
+pub mod settings;
 #[cfg(test)]
 mod stiff_tests;
 
 pub use auto::Auto;
 pub use dopri5::{Dopri5, Dopri5Settings};
-pub use driver::{Attempt, DriveParams, Stepper, drive};
+pub use driver::{Attempt, Stepper, drive};
 pub use implicit::ImplicitSettings;
 pub use radau5::Radau5;
 pub use rodas::Rodas4;
+pub use settings::StepSettings;
+
+pub use crate::linalg::JacobianStructure;
 
 use crate::error::Result;
 use nalgebra::DMatrix;
@@ -36,6 +41,11 @@ pub trait OdeProblem {
     /// ∂f/∂y into `jac` (dim × dim); returns false when no analytic Jacobian exists.
     fn jacobian(&self, _t: f64, _y: &[f64], _jac: &mut DMatrix<f64>) -> bool {
         false
+    }
+    /// Which entries of ∂f/∂y may be nonzero (default [`JacobianStructure::Dense`]): the
+    /// implicit methods choose their linear solver from this declaration.
+    fn jacobian_structure(&self) -> JacobianStructure {
+        JacobianStructure::Dense
     }
     /// Sorted times where f is continuous but not smooth in t (for example the samples of a
     /// piecewise-linear record); integrators end a step exactly on each one.

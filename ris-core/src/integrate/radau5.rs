@@ -13,7 +13,7 @@ use super::driver::{Attempt, Stepper, drive};
 use super::implicit::{ImplicitSettings, first_step, jacobian};
 use super::{Atol, DenseOutput, Integrator, Observer, OdeProblem, Outcome, Stats, Tolerances};
 use crate::error::Result;
-use crate::linalg::{C64, LinearSolver, make_solver};
+use crate::linalg::{C64, DenseLu, LinearSolver, make_solver};
 use nalgebra::DMatrix;
 
 const SQ6: f64 = 2.449_489_742_783_178;
@@ -107,8 +107,10 @@ pub struct Radau5 {
     pub theta_reuse: f64,
     /// Keep the factorisations when h_new/h lies in this range (default 1 to 1.2).
     pub keep_h: (f64, f64),
-    real: Option<Box<dyn LinearSolver<f64>>>,
-    complex: Option<Box<dyn LinearSolver<C64>>>,
+    /// the solvers of the real and the complex Newton system (dense LU until
+    /// [`Stepper::prepare`] chooses them from the problem's structure)
+    real: Box<dyn LinearSolver<f64>>,
+    complex: Box<dyn LinearSolver<C64>>,
     jac: DMatrix<f64>,
     e1: DMatrix<f64>,
     e2: DMatrix<C64>,
@@ -150,8 +152,8 @@ impl Radau5 {
             max_newton: 7,
             theta_reuse: 0.001,
             keep_h: (1.0, 1.2),
-            real: None,
-            complex: None,
+            real: Box::new(DenseLu::new()),
+            complex: Box::new(DenseLu::new()),
             jac: DMatrix::zeros(0, 0),
             e1: DMatrix::zeros(0, 0),
             e2: DMatrix::zeros(0, 0),
@@ -218,14 +220,8 @@ impl Radau5 {
             let r3 = s3 - self.w[2][i] * alphn - self.w[1][i] * betan;
             self.zc[i] = C64::new(r2, r3);
         }
-        self.real
-            .as_mut()
-            .expect("real solver")
-            .solve(&mut self.z[0]);
-        self.complex
-            .as_mut()
-            .expect("complex solver")
-            .solve(&mut self.zc);
+        self.real.solve(&mut self.z[0]);
+        self.complex.solve(&mut self.zc);
         for i in 0..n {
             self.z[1][i] = self.zc[i].re;
             self.z[2][i] = self.zc[i].im;
@@ -239,6 +235,13 @@ impl Stepper for Radau5 {
         "radau5"
     }
 
+    fn prepare<P: OdeProblem + ?Sized>(&mut self, p: &P) -> Result<()> {
+        let (n, structure) = (p.dim(), p.jacobian_structure());
+        self.real = make_solver(self.settings.solver, structure, n)?;
+        self.complex = make_solver(self.settings.solver, structure, n)?;
+        Ok(())
+    }
+
     fn begin<P: OdeProblem + ?Sized>(
         &mut self,
         p: &P,
@@ -247,8 +250,6 @@ impl Stepper for Radau5 {
         stats: &mut Stats,
     ) -> f64 {
         let n = y0.len();
-        self.real = Some(make_solver(self.settings.solver, n));
-        self.complex = Some(make_solver(self.settings.solver, n));
         self.jac = DMatrix::zeros(n, n);
         self.e1 = DMatrix::zeros(n, n);
         self.e2 = DMatrix::from_element(n, n, C64::new(0.0, 0.0));
@@ -271,7 +272,7 @@ impl Stepper for Radau5 {
         self.y = y0.to_vec();
         self.t = t0;
         // RADAU5's mapping of the tolerances
-        let s = &self.settings;
+        let s = &self.settings.step;
         let rtol = 0.1 * s.tol.rtol.powf(2.0 / 3.0);
         let quot = rtol / s.tol.rtol;
         self.tol = Tolerances {
@@ -320,8 +321,8 @@ impl Stepper for Radau5 {
         let n = self.y.len();
         let t = self.t;
         let nit = self.max_newton;
-        let safe = self.settings.safety;
-        let fixed = self.settings.fixed_step.is_some();
+        let safe = self.settings.step.safety;
+        let fixed = self.settings.step.fixed_step.is_some();
         // Jacobian (kept while Newton converges fast), matrices (kept while h is unchanged)
         let mut new_jac = false;
         if !(self.jac_current || self.jac_reusable) {
@@ -351,12 +352,8 @@ impl Stepper for Radau5 {
                 self.e2[(j, j)] += zn;
             }
             stats.factorisations += 2;
-            let ok1 = self.real.as_mut().expect("real solver").factor(&self.e1);
-            let ok2 = self
-                .complex
-                .as_mut()
-                .expect("complex solver")
-                .factor(&self.e2);
+            let ok1 = self.real.factor(&self.e1);
+            let ok2 = self.complex.factor(&self.e2);
             self.factored_h = if ok1 && ok2 { h } else { f64::NAN };
             if !(ok1 && ok2) {
                 return self.newton_rejected("singular Newton matrix", 0.5 * h);
@@ -468,10 +465,7 @@ impl Stepper for Radau5 {
             self.work2[i] = hee1 * self.z[0][i] + hee2 * self.z[1][i] + hee3 * self.z[2][i];
             self.cont[i] = self.work2[i] + self.f0[i];
         }
-        self.real
-            .as_mut()
-            .expect("real solver")
-            .solve(&mut self.cont);
+        self.real.solve(&mut self.cont);
         stats.linear_solves += 1;
         let mut err = self.rms(&self.cont).max(1e-10);
         if err >= 1.0 && (self.first || self.last_rejected) {
@@ -484,10 +478,7 @@ impl Stepper for Radau5 {
             for i in 0..n {
                 self.cont[i] = self.work[i] + self.work2[i];
             }
-            self.real
-                .as_mut()
-                .expect("real solver")
-                .solve(&mut self.cont);
+            self.real.solve(&mut self.cont);
             stats.linear_solves += 1;
             err = self.rms(&self.cont).max(1e-10);
         }
@@ -538,7 +529,7 @@ impl Stepper for Radau5 {
             self.failure = None;
             self.jac_current = false;
             self.jac_reusable = self.theta <= self.theta_reuse;
-            if let Some(hf) = self.settings.fixed_step {
+            if let Some(hf) = self.settings.step.fixed_step {
                 return Attempt::Accepted { h_next: hf };
             }
             let qt = h_new / h;
@@ -607,9 +598,8 @@ impl Integrator for Radau5 {
         t_end: f64,
         observer: &mut O,
     ) -> Result<Outcome> {
-        let params = self.settings.drive_params();
-        let tol = self.settings.tol.clone();
-        let r = drive(self, p, t0, y0, t_end, &params, &tol, observer);
+        let params = self.settings.step.clone();
+        let r = drive(self, p, t0, y0, t_end, &params, observer);
         match (r, self.failure) {
             (Err(e), Some(why)) => Err(e.with_detail(&format!("last rejection: {why}"))),
             (r, _) => r,
@@ -620,6 +610,7 @@ impl Integrator for Radau5 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::integrate::StepSettings;
     use crate::integrate::driver::Stepper;
 
     /// y' = −k y³: a step far beyond the solution's time scale defeats simplified Newton
@@ -637,7 +628,9 @@ mod tests {
 
     #[test]
     fn a_newton_failure_leaves_no_stale_trial_state() {
-        let mut r = Radau5::new(ImplicitSettings::with_tol(Tolerances::new(1e-6, 1e-9)));
+        let mut r = Radau5::new(ImplicitSettings::new(StepSettings::new(Tolerances::new(
+            1e-6, 1e-9,
+        ))));
         let mut stats = Stats::default();
         let y0 = [1.0, 1.0];
         r.begin(&Cubic, 0.0, &y0, &mut stats);

@@ -13,7 +13,7 @@ use super::driver::{Attempt, Stepper, drive};
 use super::implicit::{ImplicitSettings, first_step, jacobian};
 use super::{DenseOutput, Integrator, Observer, OdeProblem, Outcome, Stats, error_norm};
 use crate::error::Result;
-use crate::linalg::{LinearSolver, make_solver};
+use crate::linalg::{DenseLu, LinearSolver, make_solver};
 use nalgebra::DMatrix;
 
 const GAMMA: f64 = 0.25;
@@ -64,7 +64,9 @@ const H35: f64 = -6.594389125716872;
 pub struct Rodas4 {
     /// The settings.
     pub settings: ImplicitSettings,
-    solver: Option<Box<dyn LinearSolver<f64>>>,
+    /// the solver of W = I/(γh) − J (dense LU until [`Stepper::prepare`] chooses it from
+    /// the problem's structure)
+    solver: Box<dyn LinearSolver<f64>>,
     jac: DMatrix<f64>,
     w: DMatrix<f64>,
     y: Vec<f64>,
@@ -129,7 +131,7 @@ impl Rodas4 {
     pub fn new(settings: ImplicitSettings) -> Self {
         Self {
             settings,
-            solver: None,
+            solver: Box::new(DenseLu::new()),
             jac: DMatrix::zeros(0, 0),
             w: DMatrix::zeros(0, 0),
             y: vec![],
@@ -157,8 +159,7 @@ impl Rodas4 {
             }
             self.k[i][r] = v;
         }
-        let solver = self.solver.as_mut().expect("solver");
-        solver.solve(&mut self.k[i]);
+        self.solver.solve(&mut self.k[i]);
     }
 }
 
@@ -200,6 +201,11 @@ impl Stepper for Rodas4 {
         "rodas4"
     }
 
+    fn prepare<P: OdeProblem + ?Sized>(&mut self, p: &P) -> Result<()> {
+        self.solver = make_solver(self.settings.solver, p.jacobian_structure(), p.dim())?;
+        Ok(())
+    }
+
     fn begin<P: OdeProblem + ?Sized>(
         &mut self,
         p: &P,
@@ -208,7 +214,6 @@ impl Stepper for Rodas4 {
         stats: &mut Stats,
     ) -> f64 {
         let n = y0.len();
-        self.solver = Some(make_solver(self.settings.solver, n));
         self.jac = DMatrix::zeros(n, n);
         self.w = DMatrix::zeros(n, n);
         for v in [
@@ -234,7 +239,7 @@ impl Stepper for Rodas4 {
         self.last_rejected = false;
         p.rhs(t0, &self.y, &mut self.f0);
         stats.rhs_evals += 1;
-        let s = &self.settings;
+        let s = &self.settings.step;
         match (s.fixed_step, s.h_init) {
             (Some(h), _) | (None, Some(h)) => h,
             _ => first_step(
@@ -286,7 +291,7 @@ impl Stepper for Rodas4 {
             self.w[(j, j)] += inv;
         }
         stats.factorisations += 1;
-        if !self.solver.as_mut().expect("solver").factor(&self.w) {
+        if !self.solver.factor(&self.w) {
             return Attempt::Rejected { h_next: 0.5 * h };
         }
         let stage = |this: &mut Self, coef: [f64; 5]| {
@@ -324,9 +329,9 @@ impl Stepper for Rodas4 {
         }
         stats.rhs_evals += 5;
         stats.linear_solves += 6;
-        let err = error_norm(&self.k[5], &self.y, &self.y_new, &self.settings.tol);
-        let safety = self.settings.safety;
-        if self.settings.fixed_step.is_some() || err <= 1.0 {
+        let err = error_norm(&self.k[5], &self.y, &self.y_new, &self.settings.step.tol);
+        let safety = self.settings.step.safety;
+        if self.settings.step.fixed_step.is_some() || err <= 1.0 {
             let d = &mut self.dense;
             d.t0 = t;
             d.t1 = t_new;
@@ -347,7 +352,7 @@ impl Stepper for Rodas4 {
             self.t = t_new;
             p.rhs(t_new, &self.y, &mut self.f0);
             stats.rhs_evals += 1;
-            if let Some(hf) = self.settings.fixed_step {
+            if let Some(hf) = self.settings.step.fixed_step {
                 return Attempt::Accepted { h_next: hf };
             }
             let mut fac = (safety * err.max(1e-10).powf(-0.25)).clamp(0.2, 6.0);
@@ -404,8 +409,7 @@ impl Integrator for Rodas4 {
         t_end: f64,
         observer: &mut O,
     ) -> Result<Outcome> {
-        let params = self.settings.drive_params();
-        let tol = self.settings.tol.clone();
-        drive(self, p, t0, y0, t_end, &params, &tol, observer)
+        let params = self.settings.step.clone();
+        drive(self, p, t0, y0, t_end, &params, observer)
     }
 }

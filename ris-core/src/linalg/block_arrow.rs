@@ -10,6 +10,7 @@
 //! ```
 
 use super::LinearSolver;
+use crate::error::{Error, Result};
 use nalgebra::{DMatrix, Matrix6, Vector6};
 
 const H: usize = 6;
@@ -27,21 +28,23 @@ pub struct BlockArrow<T: nalgebra::ComplexField<RealField = f64>> {
 }
 
 impl<T: nalgebra::ComplexField<RealField = f64> + Copy> BlockArrow<T> {
-    /// A solver for n = 6 + 2k states.
-    pub fn new(n: usize) -> Self {
-        assert!(
-            n >= H + 2 && (n - H).is_multiple_of(2),
-            "block-arrow needs 6 + 2k states, got {n}"
-        );
+    /// A solver for n = 6 + 2k states (an error for any other n).
+    pub fn new(n: usize) -> Result<Self> {
+        if n < H || !(n - H).is_multiple_of(2) {
+            return Err(Error::invalid(
+                "solver",
+                format!("block-arrow needs 6 + 2k states, got {n}"),
+            ));
+        }
         let k = (n - H) / 2;
         let z = T::zero();
-        Self {
+        Ok(Self {
             n,
             dinv: vec![[z; 4]; k],
             b: vec![[z; 12]; k],
             w: vec![[z; 12]; k],
             schur: None,
-        }
+        })
     }
 
     /// Whether `a` has the block-arrow pattern (ball blocks not coupled to each other).
@@ -54,7 +57,9 @@ impl<T: nalgebra::ComplexField<RealField = f64> + Copy> BlockArrow<T> {
 
 impl<T: nalgebra::ComplexField<RealField = f64> + Copy> LinearSolver<T> for BlockArrow<T> {
     fn factor(&mut self, a: &DMatrix<T>) -> bool {
-        assert_eq!(a.nrows(), self.n);
+        if a.nrows() != self.n || a.ncols() != self.n {
+            return false;
+        }
         debug_assert!(Self::fits(a), "matrix is not block-arrow shaped");
         let mut s = Matrix6::<T>::from_fn(|r, c| a[(r, c)]);
         for i in 0..self.dinv.len() {
@@ -94,7 +99,10 @@ impl<T: nalgebra::ComplexField<RealField = f64> + Copy> LinearSolver<T> for Bloc
     }
 
     fn solve(&mut self, x: &mut [T]) {
-        let lu = self.schur.as_ref().expect("factor before solve");
+        // nothing factored yet: the identity
+        let Some(lu) = self.schur.as_ref() else {
+            return;
+        };
         let mut head = Vector6::<T>::from_fn(|r, _| x[r]);
         for i in 0..self.dinv.len() {
             let o = H + 2 * i;

@@ -28,6 +28,10 @@ impl<T: nalgebra::ComplexField> Default for DenseLu<T> {
 
 impl<T: nalgebra::ComplexField + Copy> LinearSolver<T> for DenseLu<T> {
     fn factor(&mut self, a: &DMatrix<T>) -> bool {
+        if !a.is_square() {
+            self.lu = None;
+            return false;
+        }
         let lu = a.clone().lu();
         let ok = lu.is_invertible();
         self.lu = Some(lu);
@@ -35,7 +39,10 @@ impl<T: nalgebra::ComplexField + Copy> LinearSolver<T> for DenseLu<T> {
         ok
     }
     fn solve(&mut self, b: &mut [T]) {
-        let lu = self.lu.as_ref().expect("factor before solve");
+        // nothing factored yet: the identity
+        let Some(lu) = self.lu.as_ref() else {
+            return;
+        };
         self.buf.as_mut_slice().copy_from_slice(b);
         lu.solve_mut(&mut self.buf);
         b.copy_from_slice(self.buf.as_slice());
@@ -72,6 +79,10 @@ macro_rules! faer_solver {
     ($t:ty, $abs:expr) => {
         impl LinearSolver<$t> for FaerLu<$t> {
             fn factor(&mut self, a: &DMatrix<$t>) -> bool {
+                if !a.is_square() {
+                    self.lu = None;
+                    return false;
+                }
                 let n = a.nrows();
                 let m = faer::Mat::<$t>::from_fn(n, n, |i, j| a[(i, j)]);
                 let lu = m.partial_piv_lu();
@@ -83,7 +94,10 @@ macro_rules! faer_solver {
                 ok
             }
             fn solve(&mut self, b: &mut [$t]) {
-                let lu = self.lu.as_ref().expect("factor before solve");
+                // nothing factored yet: the identity
+                let Some(lu) = self.lu.as_ref() else {
+                    return;
+                };
                 for (i, v) in b.iter().enumerate() {
                     self.col[i] = *v;
                 }

@@ -6,6 +6,10 @@
 //! systems), and [`BlockArrow`], which exploits the RIS Jacobian's structure — each ball's
 //! two states couple only to themselves and to the six platform states — through the Schur
 //! complement of the ball blocks, so that a factorisation costs O(n) rather than O(n³).
+//!
+//! Which one an integrator uses follows from the problem's declared
+//! [`JacobianStructure`] and the `solver` setting ([`resolve`]): block-arrow only for a
+//! problem that declares the RIS structure, dense LU for any other.
 
 mod block_arrow;
 mod dense;
@@ -13,6 +17,7 @@ mod dense;
 pub use block_arrow::BlockArrow;
 pub use dense::{DenseLu, FaerLu};
 
+use crate::error::{Error, Result};
 use nalgebra::DMatrix;
 
 /// The complex scalar of the RADAU5 complex Newton system.
@@ -21,52 +26,116 @@ pub type C64 = nalgebra::Complex<f64>;
 /// A factor-once, solve-many linear solver for n × n systems with scalar `T` (f64 or
 /// [`C64`]).
 pub trait LinearSolver<T>: Send {
-    /// Factors `a`; returns false if it is singular (to working precision).
+    /// Factors `a`; returns false if it is singular (to working precision), not square, or
+    /// not of the size the solver was made for (block-arrow).
     fn factor(&mut self, a: &DMatrix<T>) -> bool;
-    /// Overwrites `b` with a⁻¹ b, using the last factorisation.
+    /// Overwrites `b` with a⁻¹ b, using the last factorisation (before the first one, or
+    /// after a non-square matrix, the solver stands for the identity and leaves `b` as it
+    /// is). `b` must have the factored matrix's size (slice copies panic otherwise).
     fn solve(&mut self, b: &mut [T]);
     /// A short name for reports.
     fn name(&self) -> &'static str;
 }
 
+/// The structure of a Jacobian ∂f/∂y, as a problem declares it (see
+/// [`crate::integrate::OdeProblem::jacobian_structure`]): the implicit integrators choose
+/// their linear solver from it and never from the state's size.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum JacobianStructure {
+    /// No structure assumed: any entry may be nonzero (the default).
+    #[default]
+    Dense,
+    /// A block arrow: the first `head` states couple to every state, and the rest form
+    /// consecutive diagonal blocks of `block` states, each coupled only to itself and to the
+    /// head (the RIS models: a 6-state platform head and one 2-state block per ball).
+    BlockArrow {
+        /// States in the head (coupled to everything).
+        head: usize,
+        /// States per diagonal block.
+        block: usize,
+    },
+}
+
+impl JacobianStructure {
+    /// The RIS models' structure: the six platform states, then 2 × 2 blocks (one per ball).
+    pub const RIS: Self = JacobianStructure::BlockArrow { head: 6, block: 2 };
+
+    /// Checks that the structure can describe an n × n Jacobian.
+    pub fn validate(&self, n: usize) -> Result<()> {
+        match *self {
+            JacobianStructure::Dense => Ok(()),
+            JacobianStructure::BlockArrow { head, block } => {
+                if block == 0 || n < head || !(n - head).is_multiple_of(block) {
+                    Err(Error::invalid(
+                        "Jacobian structure",
+                        format!(
+                            "a block arrow with a head of {head} and blocks of {block} does not \
+                             fit {n} states"
+                        ),
+                    ))
+                } else {
+                    Ok(())
+                }
+            }
+        }
+    }
+}
+
 /// Which linear solver an implicit integrator uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum SolverKind {
-    /// Block-arrow for states shaped like an RIS model (6 + 2k), dense LU otherwise.
+    /// Chosen from the problem's declared Jacobian structure: block-arrow for the RIS
+    /// structure (6-state head, 2-state blocks, at least one block), nalgebra dense LU
+    /// otherwise.
     #[default]
     Auto,
     /// nalgebra dense LU.
     Dense,
     /// faer dense LU.
     Faer,
-    /// The block-arrow Schur-complement solver (RIS state layout required).
+    /// The block-arrow Schur-complement solver (the problem must declare
+    /// [`JacobianStructure::RIS`]).
     BlockArrow,
+}
+
+/// The concrete solver (never [`SolverKind::Auto`]) for an n × n Newton matrix of a
+/// problem declaring `structure`; asking for block-arrow on any other structure is an
+/// error naming the `solver` setting.
+pub fn resolve(kind: SolverKind, structure: JacobianStructure, n: usize) -> Result<SolverKind> {
+    structure.validate(n)?;
+    let ris = structure == JacobianStructure::RIS;
+    match kind {
+        SolverKind::Auto if ris && n >= 8 => Ok(SolverKind::BlockArrow),
+        SolverKind::Auto => Ok(SolverKind::Dense),
+        SolverKind::BlockArrow if ris => Ok(SolverKind::BlockArrow),
+        SolverKind::BlockArrow => Err(Error::invalid(
+            "solver",
+            format!(
+                "block-arrow needs a problem that declares the RIS Jacobian structure \
+                 (a 6-state head and 2-state blocks); this problem declares {structure:?}: \
+                 choose auto, dense or faer"
+            ),
+        )),
+        SolverKind::Dense | SolverKind::Faer => Ok(kind),
+    }
 }
 
 /// The scalars the solvers work in: f64 and [`C64`].
 pub trait Scalar: nalgebra::ComplexField<RealField = f64> + Copy + 'static {
-    /// A boxed solver of the chosen kind for n × n systems.
-    fn solver(kind: SolverKind, n: usize) -> Box<dyn LinearSolver<Self>>;
-}
-
-fn pick(kind: SolverKind, n: usize) -> SolverKind {
-    let arrow_ok = n >= 8 && (n - 6).is_multiple_of(2);
-    match kind {
-        SolverKind::BlockArrow | SolverKind::Auto if arrow_ok => SolverKind::BlockArrow,
-        SolverKind::Faer => SolverKind::Faer,
-        _ => SolverKind::Dense,
-    }
+    /// A boxed solver of a concrete kind (as [`resolve`] returns) for n × n systems.
+    fn solver(kind: SolverKind, n: usize) -> Result<Box<dyn LinearSolver<Self>>>;
 }
 
 macro_rules! scalar {
     ($t:ty) => {
         impl Scalar for $t {
-            fn solver(kind: SolverKind, n: usize) -> Box<dyn LinearSolver<Self>> {
-                match pick(kind, n) {
-                    SolverKind::BlockArrow => Box::new(BlockArrow::<$t>::new(n)),
+            fn solver(kind: SolverKind, n: usize) -> Result<Box<dyn LinearSolver<Self>>> {
+                Ok(match kind {
+                    SolverKind::BlockArrow => Box::new(BlockArrow::<$t>::new(n)?),
                     SolverKind::Faer => Box::new(FaerLu::<$t>::new()),
-                    _ => Box::new(DenseLu::<$t>::new()),
-                }
+                    SolverKind::Dense | SolverKind::Auto => Box::new(DenseLu::<$t>::new()),
+                })
             }
         }
     };
@@ -74,10 +143,14 @@ macro_rules! scalar {
 scalar!(f64);
 scalar!(C64);
 
-/// A boxed solver for scalar `T` of the chosen kind (block-arrow falls back to dense LU
-/// when the dimension is not 6 + 2k).
-pub fn make_solver<T: Scalar>(kind: SolverKind, n: usize) -> Box<dyn LinearSolver<T>> {
-    T::solver(kind, n)
+/// A boxed solver for scalar `T`, chosen by [`resolve`] from the setting `kind` and the
+/// problem's declared `structure`.
+pub fn make_solver<T: Scalar>(
+    kind: SolverKind,
+    structure: JacobianStructure,
+    n: usize,
+) -> Result<Box<dyn LinearSolver<T>>> {
+    T::solver(resolve(kind, structure, n)?, n)
 }
 
 /// An LDLᵀ factorisation of a symmetric positive definite 3×3 matrix: the platform mass
@@ -189,7 +262,7 @@ mod solver_tests {
             let n = a.nrows();
             let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
             for kind in [SolverKind::Dense, SolverKind::Faer, SolverKind::BlockArrow] {
-                let mut s = make_solver::<f64>(kind, n);
+                let mut s = make_solver::<f64>(kind, JacobianStructure::RIS, n).unwrap();
                 let res = check(s.as_mut(), &a, &b);
                 assert!(res < 1e-12, "{} k={k}: residual {res}", s.name());
             }
@@ -203,7 +276,7 @@ mod solver_tests {
             });
             let bc: Vec<C64> = b.iter().map(|v| C64::new(*v, -v)).collect();
             for kind in [SolverKind::Dense, SolverKind::Faer, SolverKind::BlockArrow] {
-                let mut s = make_solver::<C64>(kind, n);
+                let mut s = make_solver::<C64>(kind, JacobianStructure::RIS, n).unwrap();
                 let res = check(s.as_mut(), &ac, &bc);
                 assert!(res < 1e-12, "{} k={k} complex: residual {res}", s.name());
             }
@@ -214,7 +287,58 @@ mod solver_tests {
     fn singular_matrices_are_reported() {
         let a = DMatrix::<f64>::zeros(8, 8);
         for kind in [SolverKind::Dense, SolverKind::Faer, SolverKind::BlockArrow] {
-            assert!(!make_solver::<f64>(kind, 8).factor(&a), "{kind:?}");
+            let mut s = make_solver::<f64>(kind, JacobianStructure::RIS, 8).unwrap();
+            assert!(!s.factor(&a), "{kind:?}");
+        }
+    }
+
+    #[test]
+    fn the_solver_follows_the_declared_structure() {
+        use JacobianStructure::{BlockArrow as Arrow, Dense};
+        let ris = JacobianStructure::RIS;
+        assert_eq!(
+            resolve(SolverKind::Auto, ris, 10).unwrap(),
+            SolverKind::BlockArrow
+        );
+        assert_eq!(
+            resolve(SolverKind::Auto, ris, 6).unwrap(),
+            SolverKind::Dense
+        );
+        // a state shaped like an RIS model is not enough: the structure is declared
+        for n in [8, 10, 12] {
+            assert_eq!(
+                resolve(SolverKind::Auto, Dense, n).unwrap(),
+                SolverKind::Dense
+            );
+        }
+        let other = Arrow { head: 4, block: 2 };
+        assert_eq!(
+            resolve(SolverKind::Auto, other, 10).unwrap(),
+            SolverKind::Dense
+        );
+        assert_eq!(
+            resolve(SolverKind::Faer, Dense, 10).unwrap(),
+            SolverKind::Faer
+        );
+        for s in [Dense, other] {
+            let e = resolve(SolverKind::BlockArrow, s, 10)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("invalid solver"), "{e}");
+        }
+        let e = resolve(SolverKind::Auto, ris, 9).unwrap_err().to_string();
+        assert!(e.contains("Jacobian structure"), "{e}");
+        assert!(BlockArrow::<f64>::new(7).is_err());
+    }
+
+    #[test]
+    fn an_unfactored_solver_is_the_identity() {
+        for kind in [SolverKind::Dense, SolverKind::Faer, SolverKind::BlockArrow] {
+            let mut s = make_solver::<f64>(kind, JacobianStructure::RIS, 8).unwrap();
+            let mut b: Vec<f64> = (0..8).map(|i| i as f64).collect();
+            s.solve(&mut b);
+            assert_eq!(b, (0..8).map(|i| i as f64).collect::<Vec<_>>(), "{kind:?}");
+            assert!(!s.factor(&DMatrix::<f64>::identity(8, 7)), "{kind:?}");
         }
     }
 }

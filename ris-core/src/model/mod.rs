@@ -12,7 +12,7 @@ pub use generic::GenericModel;
 use crate::bowl::Region;
 use crate::error::{Error, Result};
 use crate::geometry::Geometry;
-use crate::integrate::OdeProblem;
+use crate::integrate::{JacobianStructure, OdeProblem};
 use crate::record::GroundMotion;
 use crate::response;
 use crate::system::System;
@@ -216,6 +216,10 @@ impl<M: Model, G: GroundMotion> OdeProblem for Forced<M, G> {
     }
     fn jacobian(&self, t: f64, y: &[f64], jac: &mut DMatrix<f64>) -> bool {
         self.model.jacobian(y, self.ground.accel(t), jac)
+    }
+    fn jacobian_structure(&self) -> JacobianStructure {
+        // each ball's two states couple only to themselves and to the six platform states
+        JacobianStructure::RIS
     }
     fn breakpoints(&self) -> &[f64] {
         self.ground.breakpoints()
