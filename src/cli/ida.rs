@@ -133,9 +133,9 @@ fn study(a: RunArgs) -> Result<()> {
     };
     let mut study = Study::new(grid, load_records(&a.records)?, a.system.build_unchecked()?);
     study.options.method = a.method;
-    study.options.tol = a.tol.tolerances()?;
-    study.options.kinks = a.kinks.on();
-    study.options.max_steps = a.max_steps;
+    study.options.step.tol = a.tol.tolerances()?;
+    study.options.step.kinks = a.kinks.on();
+    study.options.step.max_steps = a.max_steps;
     study.model = a.model.unwrap_or_default();
     study.shard = match &a.shard {
         Some(s) => Shard::parse(s).map_err(with_flags)?,

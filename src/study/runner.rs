@@ -166,7 +166,7 @@ impl Study {
     /// The study's identity, as written to `study.json`.
     pub fn spec(&self) -> Result<StudySpec> {
         // the points vary N, so one absolute tolerance must serve every state length
-        let Atol::Scalar(atol) = self.options.tol.atol else {
+        let Atol::Scalar(atol) = self.options.step.tol.atol else {
             return Err(Error::invalid(
                 "options.tol.atol",
                 "a study's runs vary N: give one absolute tolerance for every state",
@@ -176,9 +176,9 @@ impl Study {
             grid: self.grid.clone(),
             records: self.labels()?,
             method: self.options.method.name().into(),
-            rtol: self.options.tol.rtol,
+            rtol: self.options.step.tol.rtol,
             atol,
-            kinks: self.options.kinks,
+            kinks: self.options.step.kinks,
             model: format!("{:?}", self.model).to_lowercase(),
             shard: self.shard,
             system: self.system.to_toml_commented(),
