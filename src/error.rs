@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 /// Everything that can go wrong in a study: the physics crate's errors, and the study's own
 /// (its files, its directory, its identity). A run that fails to integrate is not an error
-/// of the study: it is recorded in the run's [`RunStatus`](crate::study::RunStatus).
+/// of the study: it is recorded in the run's status.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {

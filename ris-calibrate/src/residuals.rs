@@ -15,10 +15,15 @@ use ris_core::integrate::{
     DenseOutput, Dopri5, Dopri5Settings, Integrator, Observer, OdeProblem, StepSettings, Tolerances,
 };
 use ris_core::model::{AnyModel, ModelChoice, kink_functions};
-use ris_core::record::{Excitation, GroundMotion, Interpolated, Record};
+use ris_core::record::{Excitation, GroundMotion, Interpolated, Interpolation, Record};
 use ris_core::{Model, System};
 use std::cell::RefCell;
 use std::ops::ControlFlow;
+
+/// The input interpolation calibration uses unless a record or the caller says otherwise:
+/// the natural cubic spline, which keeps a smooth table motion's velocity change as
+/// exactly as straight lines do and follows its velocity far better in between.
+pub const DEFAULT_INTERPOLATION: Interpolation = Interpolation::Spline;
 
 /// Channel samples of one run (and, with sensitivities, one matrix per channel).
 #[derive(Clone, Debug)]
@@ -249,7 +254,7 @@ impl Simulate<'_> {
 
 /// The model's channels for `rec` with the parameters at `values` over the sample window,
 /// with sensitivities if `with_sens`; the input interpolated as the record declares (else
-/// [`crate::fit::DEFAULT_INTERPOLATION`]).
+/// [`DEFAULT_INTERPOLATION`]).
 pub fn respond(
     base: &System,
     rec: &FreeResponseRecord,
@@ -259,9 +264,7 @@ pub fn respond(
     with_sens: bool,
     tol: &Tolerances,
 ) -> Result<Response> {
-    let interpolation = rec
-        .input_interpolation
-        .unwrap_or(crate::fit::DEFAULT_INTERPOLATION);
+    let interpolation = rec.input_interpolation.unwrap_or(DEFAULT_INTERPOLATION);
     let input = Interpolated::new(rec.input.clone(), interpolation);
     respond_input(base, rec, &input, params, values, window, with_sens, tol)
 }

@@ -4,8 +4,8 @@
 //! Not public API: hidden from the docs, and may change with any release.
 
 pub use crate::bowl::BowlKernel;
+pub use crate::energy::Energy;
 pub use crate::linalg::Spd3;
 pub use crate::model::LaneCode;
 pub use crate::nalgebra::DMatrix;
-pub use crate::response::Energy;
 pub use crate::{Error, Geometry, Model, Result, System};

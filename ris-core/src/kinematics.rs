@@ -5,6 +5,7 @@
 //! Every implementation written by hand (the generic model, the responses, the kink
 //! functions) computes them here, in one order of operations, over `f64` or dual numbers.
 
+use crate::geometry::Geometry;
 use crate::real::Real;
 use crate::state::{BALLS, THETA, UX, UY};
 
@@ -74,6 +75,50 @@ pub fn ball_and_contact(
 ) -> ([f64; 2], [f64; 2]) {
     let r = [x[BALLS + 2 * i], x[BALLS + 2 * i + 1]];
     (r, upper_contact(bearing_displacement(x, rot, xi), r))
+}
+
+/// |r_i| and |q_i| of bearing i: the ball's distance from the lower and upper bowl centres.
+pub fn ball_radii(g: &Geometry, x: &[f64], i: usize) -> (f64, f64) {
+    let (r, q) = ball_and_contact(x, &Rotation::of_state(x), i, g.xi[i]);
+    (r[0].hypot(r[1]), q[0].hypot(q[1]))
+}
+
+/// p_i = u + (R_θ − I) ξ_i, the displacement across bearing i.
+#[inline]
+pub fn bearing_displacement_vector(g: &Geometry, x: &[f64], i: usize) -> [f64; 2] {
+    bearing_displacement(x, &Rotation::of_state(x), g.xi[i])
+}
+
+/// The largest |p_i| and its bearing (0-based). p_i is affine in ξ_i, so the maximum of
+/// its norm over the bearings lies at a corner of the array: only those four are checked.
+#[inline]
+pub fn max_bearing_displacement(g: &Geometry, x: &[f64]) -> (f64, usize) {
+    let (d2, i) = max_bearing_displacement_sq(g, x);
+    (d2.sqrt(), i)
+}
+
+/// [`max_bearing_displacement`] squared (no square root).
+#[inline]
+pub fn max_bearing_displacement_sq(g: &Geometry, x: &[f64]) -> (f64, usize) {
+    max_bearing_displacement_sq_at(g, x, &Rotation::of_state(x))
+}
+
+/// [`max_bearing_displacement_sq`] given (sin θ, cos θ).
+#[inline]
+pub(crate) fn max_bearing_displacement_sq_at(
+    g: &Geometry,
+    x: &[f64],
+    rot: &Rotation<f64>,
+) -> (f64, usize) {
+    let mut best = (f64::NEG_INFINITY, 0);
+    for &i in &g.corners {
+        let p = bearing_displacement(x, rot, g.xi[i]);
+        let d2 = p[0] * p[0] + p[1] * p[1];
+        if d2 > best.0 {
+            best = (d2, i);
+        }
+    }
+    best
 }
 
 #[cfg(test)]

@@ -38,6 +38,7 @@ extern crate self as ris_core;
 pub mod __private;
 pub mod bowl;
 pub mod damping;
+pub mod energy;
 pub mod error;
 pub mod geometry;
 pub mod integrate;

@@ -2,55 +2,20 @@
 //! (Eq. 17), the energy, the peaks of Eqs. (18)-(20) taken from the dense output, and
 //! state histories.
 
+pub use crate::energy::{Energy, energy};
 use crate::geometry::Geometry;
 use crate::integrate::{DenseOutput, Observer};
-use crate::kinematics::{Rotation, ball_and_contact, bearing_displacement};
+use crate::kinematics::Rotation;
+use crate::kinematics::max_bearing_displacement_sq_at;
+pub use crate::kinematics::{
+    ball_radii, bearing_displacement_vector, max_bearing_displacement, max_bearing_displacement_sq,
+};
 use crate::model::Model;
 use crate::record::GroundMotion;
 use crate::state::{BALLS, OMEGA, THETA, VX, VY};
 use crate::system::G;
 use std::io::Write;
 use std::ops::ControlFlow;
-
-/// |r_i| and |q_i| of bearing i: the ball's distance from the lower and upper bowl centres.
-pub fn ball_radii(g: &Geometry, x: &[f64], i: usize) -> (f64, f64) {
-    let (r, q) = ball_and_contact(x, &Rotation::of_state(x), i, g.xi[i]);
-    (r[0].hypot(r[1]), q[0].hypot(q[1]))
-}
-
-/// p_i = u + (R_θ − I) ξ_i, the displacement across bearing i.
-#[inline]
-pub fn bearing_displacement_vector(g: &Geometry, x: &[f64], i: usize) -> [f64; 2] {
-    bearing_displacement(x, &Rotation::of_state(x), g.xi[i])
-}
-
-/// The largest |p_i| and its bearing (0-based). p_i is affine in ξ_i, so the maximum of
-/// its norm over the bearings lies at a corner of the array: only those four are checked.
-#[inline]
-pub fn max_bearing_displacement(g: &Geometry, x: &[f64]) -> (f64, usize) {
-    let (d2, i) = max_bearing_displacement_sq(g, x);
-    (d2.sqrt(), i)
-}
-
-/// [`max_bearing_displacement`] squared (no square root).
-#[inline]
-pub fn max_bearing_displacement_sq(g: &Geometry, x: &[f64]) -> (f64, usize) {
-    max_bearing_displacement_sq_at(g, x, &Rotation::of_state(x))
-}
-
-/// [`max_bearing_displacement_sq`] given (sin θ, cos θ).
-#[inline]
-fn max_bearing_displacement_sq_at(g: &Geometry, x: &[f64], rot: &Rotation<f64>) -> (f64, usize) {
-    let mut best = (f64::NEG_INFINITY, 0);
-    for &i in &g.corners {
-        let p = bearing_displacement(x, rot, g.xi[i]);
-        let d2 = p[0] * p[0] + p[1] * p[1];
-        if d2 > best.0 {
-            best = (d2, i);
-        }
-    }
-    best
-}
 
 /// Eq. (17): a_j = ü_g + ü + θ̈ R'_θ s_j + θ̇² R''_θ s_j for each cabinet (m/s²).
 pub fn cabinet_accelerations(
@@ -80,40 +45,6 @@ fn cabinet_accelerations_at(
         a[0] = ag[0] + dx[VX] - alpha * rs[1] - om2 * rs[0];
         a[1] = ag[1] + dx[VY] + alpha * rs[0] - om2 * rs[1];
     }
-}
-
-/// Kinetic and potential energy of the array relative to the floor (J).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Energy {
-    /// T = ½M|u̇|² + M θ̇ u̇·(R'_θ e) + ½ I_O θ̇².
-    pub kinetic: f64,
-    /// V = Σ m_i g (η(r_i) + η(q_i)), Eqs. (1), (8).
-    pub potential: f64,
-}
-
-impl Energy {
-    /// T + V.
-    pub fn total(&self) -> f64 {
-        self.kinetic + self.potential
-    }
-}
-
-/// The energy of state x.
-pub fn energy(g: &Geometry, x: &[f64]) -> Energy {
-    let re = Rotation::of_state(x).apply(g.e);
-    let dre = [-re[1], re[0]];
-    let (vx, vy, om) = (x[VX], x[VY], x[OMEGA]);
-    let m = g.total_mass;
-    let kinetic = 0.5 * m * (vx * vx + vy * vy)
-        + m * om * (vx * dre[0] + vy * dre[1])
-        + 0.5 * g.inertia_o * om * om;
-    let potential = (0..g.bearings)
-        .map(|i| {
-            let (r, q) = ball_radii(g, x, i);
-            g.bearing_mass[i] * g.gravity * (g.bowl.height(r) + g.bowl.height(q))
-        })
-        .sum();
-    Energy { kinetic, potential }
 }
 
 /// Peak responses, Eqs. (18)-(20), with when and where they occur.

@@ -11,10 +11,12 @@
 //! Two programs are planned: the whole array (the scalar code) and the bearing template
 //! (the lane code, which hoists per bearing). Both plans are made by [`Plan::new`].
 
-use crate::emit::UPPER;
 use crate::expr::{Graph, Id, Node};
 use crate::mechanics::Derived;
 use std::collections::{BTreeSet, HashMap, HashSet};
+
+/// The upper triangle of the 3×3 mass matrix, the order its entries are listed in.
+pub const UPPER: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
 
 /// How a split product keeps its sign.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

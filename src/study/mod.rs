@@ -16,6 +16,7 @@
 //! # Ok::<(), ris::Error>(())
 //! ```
 
+pub mod figures;
 pub mod grid;
 pub mod levels;
 pub mod performance;

@@ -324,7 +324,7 @@ pub fn write_outputs(
     write_atomic(&dir.join("performance.csv"), &limits_csv(&lim))?;
     write_atomic(&dir.join("performance_summary.csv"), &summary_csv(&sum))?;
     if plots {
-        crate::plot::ida_plots(dir, results, &lim, &sum)?;
+        super::figures::ida_plots(dir, results, &lim, &sum)?;
     }
     Ok((lim.len(), sum.len()))
 }

@@ -77,10 +77,7 @@ pub enum StartFrom {
     System,
 }
 
-/// The input interpolation calibration uses unless a record or the caller says otherwise:
-/// the natural cubic spline, which keeps a smooth table motion's velocity change as
-/// exactly as straight lines do and follows its velocity far better in between.
-pub const DEFAULT_INTERPOLATION: Interpolation = Interpolation::Spline;
+pub use crate::residuals::DEFAULT_INTERPOLATION;
 
 /// Settings of a fit, with defaults.
 #[derive(Clone, Debug, PartialEq)]

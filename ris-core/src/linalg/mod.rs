@@ -37,8 +37,8 @@ pub trait LinearSolver<T>: Send {
     fn name(&self) -> &'static str;
 }
 
-/// The structure of a Jacobian ∂f/∂y, as a problem declares it (see
-/// [`crate::integrate::OdeProblem::jacobian_structure`]): the implicit integrators choose
+/// The structure of a Jacobian ∂f/∂y, as a problem declares it (the integrators' problem
+/// trait has `jacobian_structure`): the implicit integrators choose
 /// their linear solver from it and never from the state's size.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[non_exhaustive]

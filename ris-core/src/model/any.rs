@@ -4,9 +4,9 @@
 #[cfg(feature = "compiled-models")]
 use super::compiled::{Compiled1, Compiled2, Compiled4, Compiled8};
 use super::{GenericModel, Model, ModelChoice, ModelVisitor, compiled_cabinets};
+use crate::energy::Energy;
 use crate::error::{Error, Result};
 use crate::geometry::Geometry;
-use crate::response::Energy;
 use crate::system::System;
 use nalgebra::DMatrix;
 

@@ -14,12 +14,12 @@ pub use any::AnyModel;
 pub use generic::GenericModel;
 
 use crate::bowl::Region;
+use crate::energy::{Energy, energy};
 use crate::error::Result;
 use crate::geometry::Geometry;
 use crate::integrate::{JacobianStructure, OdeProblem};
-use crate::kinematics::{Rotation, ball_and_contact};
+use crate::kinematics::{Rotation, ball_and_contact, ball_radii, bearing_displacement_vector};
 use crate::record::GroundMotion;
-use crate::response;
 use crate::state::{BALLS, OMEGA, THETA, UX, UY, VX, VY};
 use crate::system::System;
 use nalgebra::DMatrix;
@@ -56,8 +56,8 @@ pub trait Model: Send + Sync {
         &[]
     }
     /// Kinetic and potential energy relative to the floor.
-    fn energy(&self, x: &[f64]) -> response::Energy {
-        response::energy(self.geometry(), x)
+    fn energy(&self, x: &[f64]) -> Energy {
+        energy(self.geometry(), x)
     }
 }
 
@@ -80,7 +80,7 @@ impl<M: Model + ?Sized> Model for &M {
     fn param_names(&self) -> &'static [&'static str] {
         (**self).param_names()
     }
-    fn energy(&self, x: &[f64]) -> response::Energy {
+    fn energy(&self, x: &[f64]) -> Energy {
         (**self).energy(x)
     }
 }
@@ -268,7 +268,7 @@ pub fn representative_states(g: &Geometry, count: usize, seed: u64) -> Vec<Vec<f
             x[VY] = 0.5 * (2.0 * uniform() - 1.0);
             x[OMEGA] = 0.2 * (2.0 * uniform() - 1.0);
             for i in 0..g.bearings {
-                let p = response::bearing_displacement_vector(g, &x, i);
+                let p = bearing_displacement_vector(g, &x, i);
                 let w = 0.4 + 0.2 * uniform();
                 x[BALLS + 2 * i] = w * p[0];
                 x[BALLS + 2 * i + 1] = w * p[1];
@@ -297,7 +297,7 @@ pub fn kink_function(g: &Geometry, y: &[f64], k: usize) -> f64 {
 pub fn describe_state(g: &Geometry, y: &[f64]) -> String {
     let mut hits = Vec::new();
     for i in 0..g.bearings {
-        let (r, q) = response::ball_radii(g, y, i);
+        let (r, q) = ball_radii(g, y, i);
         if g.bowl.region(r) == Region::Lip || g.bowl.region(q) == Region::Lip {
             hits.push(format!("{} (r = {:.4} m, q = {:.4} m)", i + 1, r, q));
         }

@@ -10,8 +10,7 @@ use crate::expr::Prim;
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
 
-/// The upper triangle of the 3×3 mass matrix, the order its entries are listed in.
-pub const UPPER: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+pub use crate::plan::UPPER;
 
 /// The position of A_kl (either triangle) in [`UPPER`].
 pub fn upper(k: usize, l: usize) -> usize {

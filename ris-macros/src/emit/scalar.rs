@@ -244,7 +244,7 @@ fn power(b: TokenStream, k: i32) -> TokenStream {
     }
 }
 
-/// The scalar code of a model, function bodies to be placed by `crate::model`.
+/// The scalar code of a model, function bodies to be placed by the model stage.
 pub struct ScalarCode {
     /// `precompute`: the hoisted values into `pre`.
     pub precompute: TokenStream,
