@@ -134,7 +134,10 @@ mod tests {
         // (R − I) ξ = θ D ξ + O(θ²), D ξ = (−ξ_y, ξ_x): the bearing moves along its tangent
         assert!((p[0] - theta * 0.3).abs() < theta * theta * 0.7);
         assert!((p[1] - theta * 0.6).abs() < theta * theta * 0.7);
-        assert!((p[0] - theta * 0.3).abs() > 0.0, "the second-order term is there");
+        assert!(
+            (p[0] - theta * 0.3).abs() > 0.0,
+            "the second-order term is there"
+        );
         let r = rot.apply(xi);
         assert!(((r[0] - xi[0]) - p[0]).abs() < 1e-15);
         assert_eq!(upper_contact([1.0, 2.0], [0.25, 0.5]), [0.75, 1.5]);

@@ -4,7 +4,7 @@ use anyhow::Result;
 use rayon::prelude::*;
 use ris::study::{Grid, Point, record_label, run_point};
 use ris_core::integrate::{NoObserver, Tolerances};
-use ris_core::model::{Forced, ModelChoice, ModelVisitor, with_model};
+use ris_core::model::{AnyModel, Forced, ModelChoice};
 use ris_core::record::{Excitation, Record, Signal, builtin};
 use ris_core::{Model, SimOptions, System};
 use serde_json::json;
@@ -40,9 +40,9 @@ struct Bare<'a> {
     peaks: bool,
 }
 
-impl ModelVisitor for Bare<'_> {
-    type Output = (f64, usize, usize, usize);
-    fn visit<M: Model>(self, m: &M) -> (f64, usize, usize, usize) {
+impl Bare<'_> {
+    /// Runs on the model `m`.
+    fn on(self, m: &AnyModel) -> (f64, usize, usize, usize) {
         let ground = Excitation::new(self.rec, 0.5, 0.0);
         let start = Instant::now();
         let stats = if self.peaks {
@@ -71,25 +71,22 @@ impl ModelVisitor for Bare<'_> {
     }
 }
 
+/// The model's time per rhs call (ns) over representative states.
 fn rhs_ns(sys: &System) -> f64 {
-    struct T;
-    impl ModelVisitor for T {
-        type Output = f64;
-        fn visit<M: Model>(self, m: &M) -> f64 {
-            let states = ris_core::model::representative_states(m.geometry(), 64, 3);
-            let mut dx = vec![0.0; m.n_states()];
-            let start = Instant::now();
-            let mut calls = 0;
-            while start.elapsed().as_secs_f64() < 0.2 {
-                for x in &states {
-                    m.rhs(std::hint::black_box(x), [0.3, 0.1], &mut dx);
-                }
-                calls += states.len();
-            }
-            start.elapsed().as_secs_f64() * 1e9 / calls as f64
+    let Ok(m) = AnyModel::new(sys) else {
+        return f64::NAN;
+    };
+    let states = ris_core::model::representative_states(m.geometry(), 64, 3);
+    let mut dx = vec![0.0; m.n_states()];
+    let start = Instant::now();
+    let mut calls = 0;
+    while start.elapsed().as_secs_f64() < 0.2 {
+        for x in &states {
+            m.rhs(std::hint::black_box(x), [0.3, 0.1], &mut dx);
         }
+        calls += states.len();
     }
-    with_model(sys, ModelChoice::Auto, T).unwrap_or(f64::NAN)
+    start.elapsed().as_secs_f64() * 1e9 / calls as f64
 }
 
 fn repeated(rec: &Record, times: usize) -> Record {
@@ -156,16 +153,16 @@ pub fn run(a: Args) -> Result<()> {
             let best = |o: &SimOptions, peaks: bool| {
                 (0..3)
                     .map(|_| {
-                        with_model(
-                            &sys,
-                            ModelChoice::Auto,
-                            Bare {
-                                rec: &rec,
-                                opts: o,
-                                peaks,
-                            },
-                        )
-                        .unwrap()
+                        AnyModel::with_choice(&sys, ModelChoice::Auto)
+                            .map(|m| {
+                                Bare {
+                                    rec: &rec,
+                                    opts: o,
+                                    peaks,
+                                }
+                                .on(&m)
+                            })
+                            .unwrap()
                     })
                     .fold(
                         (f64::INFINITY, 0, 0, 0),
@@ -236,17 +233,17 @@ pub fn run(a: Args) -> Result<()> {
             };
             let t = (0..3)
                 .map(|_| {
-                    with_model(
-                        &sys,
-                        ModelChoice::Auto,
-                        Bare {
-                            rec: &r,
-                            opts: &o,
-                            peaks: true,
-                        },
-                    )
-                    .unwrap()
-                    .0
+                    AnyModel::with_choice(&sys, ModelChoice::Auto)
+                        .map(|m| {
+                            Bare {
+                                rec: &r,
+                                opts: &o,
+                                peaks: true,
+                            }
+                            .on(&m)
+                        })
+                        .unwrap()
+                        .0
                 })
                 .fold(f64::INFINITY, f64::min);
             lengths.push(json!({"record_s": r.duration(), "run_ms": 1e3 * t}));

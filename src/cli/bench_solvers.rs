@@ -2,9 +2,9 @@
 
 use anyhow::{Context, Result};
 use ris_core::integrate::{DenseOutput, Observer, StepSettings, Tolerances};
-use ris_core::model::{ModelChoice, ModelVisitor, with_model};
+use ris_core::model::{AnyModel, ModelChoice};
 use ris_core::record::{Excitation, Record, builtin};
-use ris_core::{Method, Model, SimOptions, SimResult, System, simulate};
+use ris_core::{Method, SimOptions, SimResult, System, simulate};
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::ops::ControlFlow;
@@ -51,9 +51,9 @@ impl Observer for Steps {
     }
 }
 
-impl ModelVisitor for Run<'_> {
-    type Output = (ris_core::Result<SimResult>, Vec<(f64, f64)>);
-    fn visit<M: Model>(self, m: &M) -> Self::Output {
+impl Run<'_> {
+    /// Runs on the model `m`.
+    fn on(self, m: &AnyModel) -> (ris_core::Result<SimResult>, Vec<(f64, f64)>) {
         let g = Excitation::new(self.rec, 0.9, 0.0);
         let mut steps = Steps::default();
         if self.trace {
@@ -127,16 +127,16 @@ pub fn run(a: Args) -> Result<()> {
                 let o = base
                     .clone()
                     .with_step(StepSettings::new(Tolerances::new(1e-11, 1e-14)));
-                with_model(
-                    &sys,
-                    ModelChoice::Auto,
-                    Run {
-                        rec: &rec,
-                        opts: &o,
-                        trace: false,
-                    },
-                )?
-                .0?
+                AnyModel::with_choice(&sys, ModelChoice::Auto)
+                    .map(|m| {
+                        Run {
+                            rec: &rec,
+                            opts: &o,
+                            trace: false,
+                        }
+                        .on(&m)
+                    })?
+                    .0?
             };
             for kinks in [true, false] {
                 for &rtol in &rtols {
@@ -155,15 +155,15 @@ pub fn run(a: Args) -> Result<()> {
                                 && rtol == 1e-6
                                 && kinks
                                 && best[mi].is_none();
-                            let (r, steps) = with_model(
-                                &sys,
-                                ModelChoice::Auto,
-                                Run {
-                                    rec: &rec,
-                                    opts: &o,
-                                    trace,
-                                },
-                            )?;
+                            let (r, steps) =
+                                AnyModel::with_choice(&sys, ModelChoice::Auto).map(|m| {
+                                    Run {
+                                        rec: &rec,
+                                        opts: &o,
+                                        trace,
+                                    }
+                                    .on(&m)
+                                })?;
                             best[mi] = Some(match best[mi].take() {
                                 None => (r, steps),
                                 Some((Ok(mut prev), st)) => {
