@@ -18,7 +18,7 @@
 //!
 //! - `spec`: the invocation, parsed;
 //! - `mechanics`: T, V, the rolling constraint, Lagrange's equations and the elimination
-//!   of the multipliers, as [`expr`] graphs (build, differentiate, simplify); and the same
+//!   of the multipliers, as `expr` graphs (build, differentiate, simplify); and the same
 //!   equations as the platform's terms plus a per-bearing template;
 //! - `plan`: the roots of every generated function, and which nodes are computed at run
 //!   time and which once when the model is built (hoisted), for the whole array and for

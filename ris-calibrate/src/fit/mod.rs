@@ -5,16 +5,16 @@
 //! A free response is an oscillation, and the least-squares cost of an oscillation over
 //! many cycles is riddled with local minima: a slope 5% off puts the model's tenth cycle
 //! half a period out of phase. The fit therefore
-//! 1. reads a start from the record ([`start`]): the slope from the measured half periods
+//! 1. reads a start from the record (`start`): the slope from the measured half periods
 //!    at their amplitudes, the damping scale by a line search over the first cycles;
 //! 2. fits the first cycles, then doubles the window and fits again from there, until the
-//!    whole record is in ([`stages`]); each stage starts inside the basin of the next;
+//!    whole record is in (`stages`); each stage starts inside the basin of the next;
 //! 3. stops when the Gauss–Newton step is a negligible fraction of a standard error
-//!    (the relative offset, [`gauss_newton`]), a test that does not depend on the
+//!    (the relative offset, `gauss_newton`), a test that does not depend on the
 //!    record's length;
 //! 4. reports standard errors from J = QR at the solution scaled by the residual variance,
-//!    95% intervals as ±1.96 σ ([`covariance`]), and warnings: a misfit, and how far the
-//!    estimates move when the input is interpolated the other way ([`report`]).
+//!    95% intervals as ±1.96 σ (`covariance`), and warnings: a misfit, and how far the
+//!    estimates move when the input is interpolated the other way (`report`).
 
 mod covariance;
 mod evaluate;
