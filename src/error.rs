@@ -39,13 +39,12 @@ pub enum Error {
         /// What was wrong and what was expected.
         message: String,
     },
-    /// A study directory is held by another live run.
-    #[error("{} is being written by another ris run ({holder}); if none is running, delete {}", dir.display(), lock.display())]
+    /// A study directory is held by another live run (the operating system releases the
+    /// lock when that run ends, however it ends).
+    #[error("{} is being written by another ris run ({holder})", dir.display())]
     Locked {
         /// The study directory.
         dir: PathBuf,
-        /// The lock file.
-        lock: PathBuf,
         /// Who holds it (process and host).
         holder: String,
     },

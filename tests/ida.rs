@@ -1,5 +1,5 @@
 //! `ris ida` and `ris synth` end to end: shards merged equal a single run; a resumed run
-//! equals an uninterrupted one; no rotation without eccentricity before impact; the
+//! equals an uninterrupted one, and so does one killed by SIGKILL and rerun at once; no rotation without eccentricity before impact; the
 //! committed surrogate is exactly what its documented command makes.
 
 use std::collections::BTreeMap;
@@ -285,4 +285,47 @@ fn the_committed_surrogate_is_what_its_command_makes() {
     };
     assert_eq!(strip(&made), strip(&committed));
     assert!(committed.contains("# Made by: ris synth floor --seed 2026"));
+}
+
+#[test]
+fn a_study_killed_with_sigkill_resumes_at_once() {
+    // 160 runs of N = 8 on one thread: long enough to be killed in the middle
+    let grid = [
+        "ida",
+        "--cabinets",
+        "8",
+        "--ey",
+        "0,0.12,0.24,0.36",
+        "--angles",
+        "0,90",
+        "--threads",
+        "1",
+        "--no-plots",
+    ];
+    let (killed, whole) = (tmp("killed"), tmp("unkilled"));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ris"))
+        .args(grid)
+        .args(["--out", killed.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let rows = || {
+        std::fs::read_to_string(killed.join("results.csv"))
+            .map(|t| t.lines().count().saturating_sub(1))
+            .unwrap_or(0)
+    };
+    let start = std::time::Instant::now();
+    while rows() < 5 && start.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL: no destructor runs, the lock file stays behind
+    child.wait().unwrap();
+    assert!(killed.join(".ris-lock").exists());
+    let out = ris(&[&grid[..], &["--out", killed.to_str().unwrap()]].concat());
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let resumed = v["points_resumed"].as_u64().unwrap();
+    assert!(resumed >= 5 && v["points_run"].as_u64().unwrap() > 0, "{v}");
+    ris(&[&grid[..], &["--out", whole.to_str().unwrap()]].concat());
+    assert_eq!(results(&killed), results(&whole));
 }

@@ -191,13 +191,16 @@ pub struct ResultsFile {
     _lock: DirLock,
 }
 
-/// A study directory's lock: a file naming the process and host that hold it, removed
-/// when dropped. A lock left by a process that no longer runs on this host (a killed run)
-/// is taken over.
+/// A study directory's lock: an advisory lock on `.ris-lock` (`flock` on Unix, `LockFileEx`
+/// on Windows), held while the process lives and released by the operating system when it
+/// ends, however it ends (a killed run leaves nothing to clean up). The file names the
+/// holder, for the message a second run gets; it is never removed, since removing it would
+/// let a third run lock a new file while a second still holds the old one.
 struct DirLock {
-    path: PathBuf,
+    _file: File,
 }
 
+/// This machine's name, for the lock's message.
 fn host() -> String {
     std::env::var("HOSTNAME")
         .ok()
@@ -210,47 +213,38 @@ fn host() -> String {
 impl DirLock {
     fn acquire(dir: &Path) -> Result<Self> {
         let path = dir.join(".ris-lock");
-        let me = format!("{} {}", std::process::id(), host());
         let io = |source| Error::Io {
             path: path.clone(),
             reason: source,
         };
-        for _ in 0..2 {
-            match OpenOptions::new().write(true).create_new(true).open(&path) {
-                Ok(mut f) => {
-                    f.write_all(me.as_bytes()).map_err(io)?;
-                    return Ok(Self { path });
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let text = std::fs::read_to_string(&path).unwrap_or_default();
-                    let mut it = text.split_whitespace();
-                    let (pid, h) = (it.next().unwrap_or("?"), it.next().unwrap_or("?"));
-                    let gone = h == host()
-                        && Path::new("/proc/self").exists()
-                        && !Path::new(&format!("/proc/{pid}")).exists();
-                    if gone {
-                        std::fs::remove_file(&path).map_err(io)?;
-                        continue;
-                    }
-                    return Err(Error::Locked {
-                        dir: dir.to_path_buf(),
-                        lock: path,
-                        holder: format!("process {pid} on {h}"),
-                    });
-                }
-                Err(e) => return Err(io(e)),
+        let mut file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(io)?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let holder = std::fs::read_to_string(&path).unwrap_or_default();
+                let holder = match holder.trim() {
+                    "" => "a process that has not yet named itself".to_string(),
+                    h => format!("process {h}"),
+                };
+                return Err(Error::Locked {
+                    dir: dir.to_path_buf(),
+                    holder,
+                });
             }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
         }
-        Err(Error::invalid(
-            "dir",
-            format!("cannot take the lock {}", path.display()),
-        ))
-    }
-}
-
-impl Drop for DirLock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
+        let me = format!("{} on {}", std::process::id(), host());
+        file.set_len(0)
+            .and_then(|_| file.write_all(me.as_bytes()))
+            .and_then(|_| file.flush())
+            .map_err(io)?;
+        Ok(Self { _file: file })
     }
 }
 
@@ -435,14 +429,18 @@ mod tests {
             e.to_string().contains("being written by another ris run"),
             "{e}"
         );
+        // the holder is named
+        assert!(
+            e.to_string()
+                .contains(&format!("process {} on", std::process::id())),
+            "{e}"
+        );
         drop(first);
         let (again, _) = ResultsFile::open(&dir).unwrap();
         drop(again);
-        // a lock left by a process that is gone (a killed run) is taken over
-        if Path::new("/proc/self").exists() {
-            std::fs::write(dir.join(".ris-lock"), format!("4294967295 {}", host())).unwrap();
-            assert!(ResultsFile::open(&dir).is_ok());
-        }
+        // a lock file left by a process that is gone (a killed run) holds no lock
+        std::fs::write(dir.join(".ris-lock"), format!("4294967295 on {}", host())).unwrap();
+        assert!(ResultsFile::open(&dir).is_ok());
         std::fs::remove_dir_all(&dir).ok();
     }
 }
