@@ -1,6 +1,7 @@
 //! `ris ida` and `ris synth` end to end: shards merged equal a single run; a resumed run
-//! equals an uninterrupted one, and so does one killed by SIGKILL and rerun at once; no rotation without eccentricity before impact; the
-//! committed surrogate is exactly what its documented command makes.
+//! equals an uninterrupted one, and so does one killed by SIGKILL and rerun at once; no
+//! rotation without eccentricity before impact; the committed surrogate is exactly what its
+//! documented command makes.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
