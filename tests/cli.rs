@@ -254,3 +254,23 @@ fn bench_rhs_prints_one_json_line_with_both_models() {
     );
     assert!(j["generic_rhs_ns"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn an_absurd_floor_motion_stops_at_once_saying_where() {
+    // one sample of 1e9 m/s² throws the balls far out of the bowl: the run stops at the
+    // first step that leaves it, not after the step budget
+    let rec = tmp("absurd.csv");
+    std::fs::write(&rec, "t,ag\n0,0\n0.01,1e9\n0.02,0\n").unwrap();
+    let start = std::time::Instant::now();
+    let (ok, _, err) = ris(&[
+        "simulate",
+        "--record",
+        rec.to_str().unwrap(),
+        "--duration",
+        "0.05",
+    ]);
+    assert!(!ok);
+    assert!(start.elapsed().as_secs_f64() < 5.0, "{:?}", start.elapsed());
+    assert!(err.contains("left the model's domain at t = "), "{err}");
+    assert!(err.contains("the ball of bearing 1 is r = "), "{err}");
+}

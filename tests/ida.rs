@@ -330,3 +330,26 @@ fn a_study_killed_with_sigkill_resumes_at_once() {
     ris(&[&grid[..], &["--out", whole.to_str().unwrap()]].concat());
     assert_eq!(results(&killed), results(&whole));
 }
+
+#[test]
+fn a_bad_base_system_is_refused_before_the_directory_is_claimed() {
+    let d = tmp("badsys");
+    let mut args: Vec<&str> = vec!["ida"];
+    args.extend(GRID);
+    args.push("1");
+    args.extend(["--out", d.to_str().unwrap()]);
+    let out = Command::new(env!("CARGO_BIN_EXE_ris"))
+        .args([&args[..], &["--slope", "-1"]].concat())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("slope"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!d.join("study.json").exists());
+    // the corrected rerun is the study's first run
+    let v: serde_json::Value = serde_json::from_str(ris(&args).trim()).unwrap();
+    assert_eq!(v["points_resumed"], 0);
+}

@@ -33,7 +33,7 @@ fn gunzip(path: &PathBuf) -> String {
 }
 
 #[test]
-#[ignore = "needs the public PEER records in ../shared/records (not shipped)"]
+#[ignore = "needs the public PEER records, in the directory $RIS_RECORDS (not shipped)"]
 fn spectra_match_the_peer_reference_within_five_percent() {
     let dir = records_dir();
     let refs: serde_json::Value =

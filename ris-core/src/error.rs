@@ -60,6 +60,16 @@ pub enum Error {
         /// Where the state was.
         detail: String,
     },
+    /// An accepted state left the region the model describes (a ball far outside the bowl).
+    #[error("{method}: the state left the model's domain at t = {t:.6} s: {detail}")]
+    OutsideDomain {
+        /// The integration method.
+        method: String,
+        /// Time reached.
+        t: f64,
+        /// What happened and where.
+        detail: String,
+    },
     /// The right-hand side produced a non-finite value.
     #[error("{method}: non-finite state at t = {t:.6} s{detail}")]
     NonFinite {
@@ -101,6 +111,7 @@ impl Error {
         match &mut self {
             Error::StepSizeUnderflow { detail, .. }
             | Error::TooManySteps { detail, .. }
+            | Error::OutsideDomain { detail, .. }
             | Error::NonFinite { detail, .. } => {
                 detail.push_str(", ");
                 detail.push_str(text);
@@ -115,6 +126,7 @@ impl Error {
         match self {
             Error::StepSizeUnderflow { t, .. }
             | Error::TooManySteps { t, .. }
+            | Error::OutsideDomain { t, .. }
             | Error::NonFinite { t, .. } => Some(*t),
             _ => None,
         }

@@ -117,7 +117,7 @@ impl Geometry {
 
     /// 6 + 2n.
     pub fn n_states(&self) -> usize {
-        6 + 2 * self.bearings
+        crate::state::n_states(self.bearings)
     }
 
     /// I_G = I_O − M|e|², the inertia about the centre of mass (docs/model.md, erratum to Eq. 4).

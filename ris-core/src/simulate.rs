@@ -176,7 +176,7 @@ pub fn simulate<M: Model, G: GroundMotion, O: Observer + ?Sized>(
     let x0 = match &opts.x0 {
         Some(x) if x.len() != n => {
             return Err(crate::Error::invalid(
-                "initial state",
+                "x0",
                 format!("need {n} values (6 + 2 per bearing), got {}", x.len()),
             ));
         }
@@ -197,7 +197,7 @@ pub fn simulate<M: Model, G: GroundMotion, O: Observer + ?Sized>(
     }
     if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
         return Err(crate::Error::invalid(
-            "initial state",
+            "x0",
             format!("value {} is not finite", i + 1),
         ));
     }

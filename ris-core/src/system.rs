@@ -213,7 +213,7 @@ impl System {
 
     /// 6 + 2n, the length of the state vector (Eq. 15).
     pub fn n_states(&self) -> usize {
-        6 + 2 * self.bearings()
+        crate::state::n_states(self.bearings())
     }
 
     /// Checks every parameter; the error names the TOML field.

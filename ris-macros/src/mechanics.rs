@@ -2,7 +2,7 @@
 //!
 //! Generalised coordinates q = (u_x, u_y, θ, r_1, …, r_n). The energies are built as
 //! expressions: the kinetic energy T of Eqs. (3)-(4) (with I_G = I_O − M|e|², the
-//! MODEL-NOTES erratum), the potential energy V of Eqs. (1) and (5)-(7) with the weights
+//! erratum to Eq. 4 in docs/model.md), the potential energy V of Eqs. (1) and (5)-(7) with the weights
 //! of Eq. (6), and the Rayleigh function F = ½ Σ c_i |ṙ_i|² of the ball damping. The
 //! rolling constraint, Eq. (2), is ṙ_i = B_i(q) ṗ with ṗ = (u̇_x, u̇_y, θ̇).
 //!

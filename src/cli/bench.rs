@@ -3,10 +3,12 @@
 use super::args::SystemArgs;
 use anyhow::Result;
 use ris_core::Model;
+use ris_core::kinematics::{Rotation, ball_and_contact};
 use ris_core::model::{
     COMPILED_CABINETS, LaneCode, ModelChoice, ModelVisitor, representative_states, with_model,
 };
 use ris_core::nalgebra::DMatrix;
+use ris_core::state::THETA;
 use serde_json::json;
 use std::hint::black_box;
 use std::time::Instant;
@@ -116,14 +118,10 @@ fn kernel_floor(geom: &ris_core::Geometry, states: &[Vec<f64>], seconds: f64) ->
     let inputs: Vec<Vec<f64>> = states
         .iter()
         .map(|x| {
-            let (s, c) = x[2].sin_cos();
-            let mut v = vec![x[2]];
+            let rot = Rotation::of_state(x);
+            let mut v = vec![x[THETA]];
             for (i, xi) in geom.xi.iter().enumerate() {
-                let r = [x[6 + 2 * i], x[7 + 2 * i]];
-                let q = [
-                    x[0] + c * xi[0] - s * xi[1] - xi[0] - r[0],
-                    x[1] + s * xi[0] + c * xi[1] - xi[1] - r[1],
-                ];
+                let (r, q) = ball_and_contact(x, &rot, i, *xi);
                 v.push(r[0] * r[0] + r[1] * r[1]);
                 v.push(q[0] * q[0] + q[1] * q[1]);
             }

@@ -168,6 +168,9 @@ fn study(a: RunArgs) -> Result<()> {
     let done = study.run(&out, &progress).map_err(with_flags);
     bar.finish_and_clear();
     let done = done?;
+    for w in &done.warnings {
+        eprintln!("warning: {w}");
+    }
     let labels: Vec<String> = study.records.iter().map(record_label).collect();
     out!(
         "{}",
@@ -184,6 +187,7 @@ fn study(a: RunArgs) -> Result<()> {
             "method": a.method.full_name(),
             "performance_rows": done.performance_rows,
             "summary_rows": done.summary_rows,
+            "warnings": done.warnings,
         })
     );
     failed_runs(done.failed, done.points_run, "runs", &out)

@@ -170,7 +170,16 @@ impl<S: Signal> Run<'_, S> {
         opts.peak_sampling = a.peaks;
         opts.step.max_steps = a.max_steps;
         if let Some(s) = &a.initial_state {
-            opts.x0 = Some(parse_vector(s, "--initial-state")?);
+            let x0 = parse_vector(s, "--initial-state")?;
+            if x0.len() != model.n_states() {
+                bail!(
+                    "--initial-state: N = {} needs {} values (6 + 2 per bearing), got {}",
+                    model.geometry().cabinets,
+                    model.n_states(),
+                    x0.len()
+                );
+            }
+            opts.x0 = Some(x0);
         }
         let result = match &a.history {
             Some(path) => {

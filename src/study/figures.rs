@@ -1,7 +1,7 @@
 //! The study's figures as SVG: the IDA curves of the paper's Figs. 12-14 and the
 //! performance curves of Fig. 15, in the style of [`crate::plot`].
 
-use super::performance::{Limit, Summary};
+use super::performance::Summary;
 use super::result::{PointResult, ResponseType};
 use crate::error::Result;
 use crate::plot::{COLOURS, distinct, legend, perr};
@@ -250,12 +250,7 @@ pub fn performance_figure(path: &Path, sum: &[Summary], angle: f64) -> Result<()
 }
 
 /// All IDA figures for a result set into `dir`.
-pub fn ida_plots(
-    dir: &Path,
-    results: &[PointResult],
-    _limits: &[Limit],
-    sum: &[Summary],
-) -> Result<()> {
+pub fn ida_plots(dir: &Path, results: &[PointResult], sum: &[Summary]) -> Result<()> {
     let angles = distinct(results.iter().map(|r| r.angle_deg).collect());
     for a in angles {
         let tag = format!("{a:.0}deg");

@@ -117,6 +117,24 @@ impl Shard {
     /// The whole study.
     pub const ALL: Shard = Shard { k: 1, n: 1 };
 
+    /// Shard `k` of `n` (1 ≤ k ≤ n).
+    pub fn new(k: usize, n: usize) -> Result<Self> {
+        let shard = Self { k, n };
+        shard.validate()?;
+        Ok(shard)
+    }
+
+    /// Checks 1 ≤ k ≤ n (the fields are public, so a shard may be built by hand).
+    pub fn validate(&self) -> Result<()> {
+        if self.k == 0 || self.n == 0 || self.k > self.n {
+            return Err(Error::invalid(
+                "shard",
+                format!("expected k/n with 1 <= k <= n, got {}/{}", self.k, self.n),
+            ));
+        }
+        Ok(())
+    }
+
     /// Parses "k/n".
     pub fn parse(s: &str) -> Result<Self> {
         let bad = || Error::invalid("shard", format!("expected k/n with 1 <= k <= n, got '{s}'"));
@@ -157,6 +175,7 @@ mod tests {
         }
         assert!(seen.iter().all(|c| *c == 1));
         assert_eq!(Shard::parse("2/5").unwrap(), Shard { k: 2, n: 5 });
+        assert!(Shard::new(0, 0).is_err() && Shard { k: 3, n: 2 }.validate().is_err());
         assert!(
             Shard::parse("0/5").is_err()
                 && Shard::parse("6/5").is_err()

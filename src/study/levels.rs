@@ -4,7 +4,7 @@
 use super::run::first_impact_scale;
 use crate::error::{Error, Result};
 use ris_core::model::ModelChoice;
-use ris_core::record::Record;
+use ris_core::record::{Record, Signal};
 use ris_core::{SimOptions, System};
 use serde::Serialize;
 
@@ -39,8 +39,14 @@ pub fn set_level(
     target_scale: f64,
     opts: &SimOptions,
 ) -> Result<(Record, Calibration)> {
+    if !(target_scale.is_finite() && target_scale > 0.0) {
+        return Err(Error::invalid(
+            "target_scale",
+            format!("must be a positive number, got {target_scale}"),
+        ));
+    }
     let mut o = opts.clone();
-    o.duration = unit.time[unit.len() - 1];
+    o.duration = unit.duration();
     let coarse: Vec<f64> = (1..=200).map(|k| 0.05 * k as f64).collect();
     let first = first_impact_scale(
         sys,

@@ -2,7 +2,7 @@
 //! scale below the first one that impacts — and, over several records, its median and
 //! spread, the way IDA results are summarised in earthquake engineering.
 
-use super::PointResult;
+use super::result::PointResult;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -221,7 +221,7 @@ pub fn summary_csv(s: &[Summary]) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::super::{PointResult, ResponseType, RunStatus};
+    use super::super::result::{PointResult, ResponseType, RunStatus};
     use super::*;
 
     fn r(rec: &str, scale: f64, impact: bool) -> PointResult {

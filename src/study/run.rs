@@ -82,7 +82,6 @@ pub fn run_point(
     sys.cabinets = point.cabinets;
     sys.ex_m = point.ex_m;
     sys.ey_m = point.ey_m;
-    sys.validate()?;
     let model = AnyModel::with_choice(&sys, choice)?;
     Ok(run_on(&model, record, label, point, opts))
 }

@@ -9,7 +9,7 @@ use super::run::run_point;
 use super::store::{self, ResultsFile};
 use crate::error::{Error, Result};
 use rayon::prelude::*;
-use ris_core::integrate::Atol;
+use ris_core::integrate::{Atol, StepSettings};
 use ris_core::model::ModelChoice;
 use ris_core::record::{Record, Signal};
 use ris_core::{SimOptions, System};
@@ -44,6 +44,36 @@ pub struct StudySpec {
     /// A digest of each record's samples (its name alone does not identify it).
     #[serde(default)]
     pub record_digests: Vec<String>,
+    /// The step budget of each run.
+    #[serde(default = "default_max_steps")]
+    pub max_steps: usize,
+    /// The largest step (s), when bounded.
+    #[serde(default)]
+    pub h_max_s: Option<f64>,
+    /// The fixed step (s), when the runs take one.
+    #[serde(default)]
+    pub fixed_step_s: Option<f64>,
+    /// The largest spacing of the peaks' samples (s).
+    #[serde(default = "default_peak_interval")]
+    pub peak_interval_s: f64,
+    /// How the peaks' accelerations are sampled (`dense` or `model`).
+    #[serde(default = "default_peak_sampling")]
+    pub peak_sampling: String,
+}
+
+/// The step budget a study file without one was run with.
+fn default_max_steps() -> usize {
+    StepSettings::default().max_steps
+}
+
+/// The peak sampling interval a study file without one was run with.
+fn default_peak_interval() -> f64 {
+    SimOptions::new(0.0).peak_interval
+}
+
+/// The peak sampling a study file without one was run with.
+fn default_peak_sampling() -> String {
+    SimOptions::new(0.0).peak_sampling.name().into()
 }
 
 impl StudySpec {
@@ -128,6 +158,8 @@ pub struct StudyRun {
     pub performance_rows: usize,
     /// Rows of performance_summary.csv.
     pub summary_rows: usize,
+    /// What the caller should know (for example, that the directory could not be locked).
+    pub warnings: Vec<String>,
 }
 
 impl Study {
@@ -168,7 +200,7 @@ impl Study {
         // the points vary N, so one absolute tolerance must serve every state length
         let Atol::Scalar(atol) = self.options.step.tol.atol else {
             return Err(Error::invalid(
-                "options.tol.atol",
+                "options.step.tol.atol",
                 "a study's runs vary N: give one absolute tolerance for every state",
             ));
         };
@@ -179,10 +211,15 @@ impl Study {
             rtol: self.options.step.tol.rtol,
             atol,
             kinks: self.options.step.kinks,
-            model: format!("{:?}", self.model).to_lowercase(),
+            model: self.model.name().into(),
             shard: self.shard,
             system: self.system.to_toml_commented(),
             record_digests: self.records.iter().map(record_digest).collect(),
+            max_steps: self.options.step.max_steps,
+            h_max_s: Some(self.options.step.h_max).filter(|h| h.is_finite()),
+            fixed_step_s: self.options.step.fixed_step,
+            peak_interval_s: self.options.peak_interval,
+            peak_sampling: self.options.peak_sampling.name().into(),
         })
     }
 
@@ -207,10 +244,14 @@ impl Study {
     /// `dir/results.csv` as it finishes, then writes the performance tables and figures
     /// (for the whole study, not a shard). `progress` sees each finished run (from worker
     /// threads), after it is stored.
+    ///
+    /// The runs are the parallel work, so this sets faer's global parallelism to sequential
+    /// for the dense solvers inside them (a process-wide setting it leaves so).
     pub fn run(&self, dir: &Path, progress: &(dyn Fn(Progress<'_>) + Sync)) -> Result<StudyRun> {
-        self.grid.validate()?;
-        let spec = self.claim(dir)?;
+        self.check()?;
+        // the lock first, held until the outputs are written: one writer owns the directory
         let (file, existing) = ResultsFile::open(dir)?;
+        let spec = self.claim(dir)?;
         let done: HashSet<String> = existing.iter().map(PointResult::key).collect();
         let all = self.grid.points(self.records.len());
         let mine: Vec<_> = all
@@ -254,7 +295,6 @@ impl Study {
             })
         })?;
         let wall_s = start.elapsed().as_secs_f64();
-        drop(file);
         let (results, _) = store::read(&dir.join("results.csv"))?;
         // a shard holds a slice of every performance curve: its table would be wrong, so
         // the performance outputs wait for the merge
@@ -263,6 +303,8 @@ impl Study {
         } else {
             write_outputs(dir, &results, &self.grid.scales, self.plots)?
         };
+        let warnings = file.warnings();
+        drop(file);
         Ok(StudyRun {
             points_in_shard: mine.len(),
             points_run: todo.len(),
@@ -272,7 +314,32 @@ impl Study {
             threads: pool.current_num_threads(),
             performance_rows,
             summary_rows,
+            warnings,
         })
+    }
+
+    /// What can be checked before the directory is touched: the grid, the shard, the
+    /// options, and the base system with every point's N and eccentricity (so that a bad
+    /// system does not leave a study file behind for the corrected rerun to be refused by).
+    fn check(&self) -> Result<()> {
+        self.grid.validate()?;
+        self.shard.validate()?;
+        if self.options.x0.is_some() {
+            return Err(Error::invalid(
+                "options.x0",
+                "a study's runs start from rest (its points vary N and the state's length)",
+            ));
+        }
+        for &cabinets in &self.grid.cabinets {
+            for &ex_m in &self.grid.ex_m {
+                for &ey_m in &self.grid.ey_m {
+                    let mut sys = self.system.clone();
+                    (sys.cabinets, sys.ex_m, sys.ey_m) = (cabinets, ex_m, ey_m);
+                    sys.validate()?;
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -324,7 +391,7 @@ pub fn write_outputs(
     write_atomic(&dir.join("performance.csv"), &limits_csv(&lim))?;
     write_atomic(&dir.join("performance_summary.csv"), &summary_csv(&sum))?;
     if plots {
-        super::figures::ida_plots(dir, results, &lim, &sum)?;
+        super::figures::ida_plots(dir, results, &sum)?;
     }
     Ok((lim.len(), sum.len()))
 }
@@ -365,10 +432,14 @@ pub fn merge_dirs(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
             ..s.clone()
         } == first;
         if !same {
-            return Err(Error::DifferentStudy {
-                dir: d.clone(),
-                what: format!("its study and that of {}", first_dir.display()),
-            });
+            return Err(Error::invalid(
+                "dirs",
+                format!(
+                    "{} belongs to a different study than {}",
+                    d.display(),
+                    first_dir.display()
+                ),
+            ));
         }
     }
     let merged = store::merge(sets)?;

@@ -2,7 +2,7 @@
 //! an interrupted study loses nothing that finished; a rerun reads what is there and skips
 //! it. A torn last line (the process killed mid-write) is dropped on reopening.
 
-use super::{PointResult, ResponseType, RunStatus};
+use super::result::{PointResult, ResponseType, RunStatus};
 use crate::error::{Error, Result};
 use std::collections::HashMap;
 use std::fs::{File, OpenOptions};
@@ -188,7 +188,7 @@ pub fn read(path: &Path) -> Result<(Vec<PointResult>, bool)> {
 pub struct ResultsFile {
     path: PathBuf,
     file: Mutex<File>,
-    _lock: DirLock,
+    lock: DirLock,
 }
 
 /// A study directory's lock: an advisory lock on `.ris-lock` (`flock` on Unix, `LockFileEx`
@@ -198,12 +198,15 @@ pub struct ResultsFile {
 /// let a third run lock a new file while a second still holds the old one.
 struct DirLock {
     _file: File,
+    /// Why the directory could not be locked, where its file system has no locks.
+    unlocked: Option<String>,
 }
 
 /// This machine's name, for the lock's message.
 fn host() -> String {
     std::env::var("HOSTNAME")
         .ok()
+        .or_else(|| std::env::var("COMPUTERNAME").ok())
         .or_else(|| std::fs::read_to_string("/etc/hostname").ok())
         .map(|h| h.trim().to_string())
         .filter(|h| !h.is_empty())
@@ -237,14 +240,28 @@ impl DirLock {
                     holder,
                 });
             }
-            Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+            Err(std::fs::TryLockError::Error(e)) => {
+                // a file system without locks (Lustre without `flock`, NFS without a lock
+                // manager): run, and say that nothing keeps a second run out
+                return Ok(Self {
+                    _file: file,
+                    unlocked: Some(format!(
+                        "{} cannot be locked ({e}): make sure no other ris run writes to {}",
+                        path.display(),
+                        dir.display()
+                    )),
+                });
+            }
         }
         let me = format!("{} on {}", std::process::id(), host());
         file.set_len(0)
             .and_then(|_| file.write_all(me.as_bytes()))
             .and_then(|_| file.flush())
             .map_err(io)?;
-        Ok(Self { _file: file })
+        Ok(Self {
+            _file: file,
+            unlocked: None,
+        })
     }
 }
 
@@ -288,10 +305,15 @@ impl ResultsFile {
             Self {
                 path,
                 file: Mutex::new(file),
-                _lock: lock,
+                lock,
             },
             existing,
         ))
+    }
+
+    /// What the caller should know: that the directory could not be locked, if so.
+    pub fn warnings(&self) -> Vec<String> {
+        self.lock.unlocked.iter().cloned().collect()
     }
 
     /// Appends one result (one write of the whole line, then a flush).

@@ -196,6 +196,13 @@ where
                         s.dense().y_prev(),
                     ));
                 }
+                if let Some(detail) = p.leaves_domain(t_new, s.y()) {
+                    return Err(Error::OutsideDomain {
+                        method: method.into(),
+                        t: t_new,
+                        detail,
+                    });
+                }
                 stats.steps += 1;
                 let crossing = kinks.earliest_crossing(p, t_new, s.y(), s.dense(), &mut y_buf);
                 let (flow, t_reached, h_next) = match crossing {

@@ -65,6 +65,12 @@ pub trait OdeProblem {
         self.kinks(t, y, &mut g);
         g[k]
     }
+    /// Where an accepted state has left the region the problem describes (for example, a
+    /// ball far outside any bowl the system has): what happened and where, and the
+    /// integration stops at once. `None` (the default) while the state is inside.
+    fn leaves_domain(&self, _t: f64, _y: &[f64]) -> Option<String> {
+        None
+    }
     /// A short description of the state for error messages (for example, which bearing is
     /// in the impact region).
     fn describe(&self, _t: f64, _y: &[f64]) -> String {

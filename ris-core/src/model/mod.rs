@@ -40,7 +40,7 @@ pub trait Model: Send + Sync {
     ///
     /// When `x` or `dx` is not [`Model::n_states`] long: the compiled models convert both
     /// slices to fixed-size arrays (their `rhs_fixed` takes `&[f64; N_STATES]` and cannot
-    /// panic), the generic model indexes them. [`crate::state::State::new`] checks a slice.
+    /// panic), the generic model indexes them. [`crate::state::State::new`] checks a slice's shape (6 + 2n entries), not the model's n.
     fn rhs(&self, x: &[f64], ag: [f64; 2], dx: &mut [f64]);
     /// ∂f/∂x into `jac` (n × n); returns false if the model has no Jacobian. Panics as
     /// [`Model::rhs`] does when `x` or `jac` has the wrong size.
@@ -152,6 +152,17 @@ pub enum ModelChoice {
     Generic,
 }
 
+impl ModelChoice {
+    /// Its name on the command line and in study files: `auto`, `compiled` or `generic`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::Compiled => "compiled",
+            Self::Generic => "generic",
+        }
+    }
+}
+
 impl std::str::FromStr for ModelChoice {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
@@ -224,6 +235,10 @@ impl<M: Model, G: GroundMotion> OdeProblem for Forced<M, G> {
     fn kink(&self, k: usize, _t: f64, y: &[f64]) -> f64 {
         kink_function(self.model.geometry(), y, k)
     }
+    #[inline]
+    fn leaves_domain(&self, _t: f64, y: &[f64]) -> Option<String> {
+        outside_bowl(self.model.geometry(), y)
+    }
     fn describe(&self, _t: f64, y: &[f64]) -> String {
         describe_state(self.model.geometry(), y)
     }
@@ -291,6 +306,28 @@ pub fn kink_function(g: &Geometry, y: &[f64], k: usize) -> f64 {
     };
     let edge = if k.is_multiple_of(2) { r1 } else { ro };
     rho - edge * edge
+}
+
+/// How far from its bowl's centre a ball may be before the state has left what the model
+/// describes: [`OUTSIDE_BOWL`] lip radii. Past the lip (r_o) the bowl rises at the lip's
+/// slope (s_o ≈ 100), so a ball there has climbed metres: the run has gone wrong (an
+/// absurd input, a tolerance far too loose) and stops at once, saying where.
+pub const OUTSIDE_BOWL: f64 = 3.0;
+
+/// The first ball farther than [`OUTSIDE_BOWL`] r_o from its lower bowl's centre, described;
+/// `None` while every ball is within. One comparison of |r_i|² per bearing, no trigonometry.
+#[inline]
+pub fn outside_bowl(g: &Geometry, y: &[f64]) -> Option<String> {
+    let limit = OUTSIDE_BOWL * g.bowl.lip_radius;
+    let far = (0..g.bearings).find(|&i| {
+        let r = [y[BALLS + 2 * i], y[BALLS + 2 * i + 1]];
+        !(r[0] * r[0] + r[1] * r[1] <= limit * limit)
+    })?;
+    let r = y[BALLS + 2 * far].hypot(y[BALLS + 2 * far + 1]);
+    Some(format!(
+        "the ball of bearing {} is r = {r:.4} m from its bowl's centre, beyond {OUTSIDE_BOWL} r_o = {limit} m (no bowl of this system reaches there)",
+        far + 1
+    ))
 }
 
 /// Names the bearings whose ball or upper-bowl contact is in the impact region.
