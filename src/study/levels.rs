@@ -47,34 +47,28 @@ pub fn set_level(
     }
     let mut o = opts.clone();
     o.duration = unit.duration();
+    // the first scale in `scales` at which the configuration impacts
+    let scan = |scales: &[f64]| {
+        first_impact_scale(
+            sys,
+            ModelChoice::Auto,
+            unit,
+            cabinets,
+            ey_m,
+            angle_deg,
+            scales,
+            &o,
+        )
+    };
     let coarse: Vec<f64> = (1..=200).map(|k| 0.05 * k as f64).collect();
-    let first = first_impact_scale(
-        sys,
-        ModelChoice::Auto,
-        unit,
-        cabinets,
-        ey_m,
-        angle_deg,
-        &coarse,
-        &o,
-    )?
-    .ok_or_else(|| Error::invalid("unit", "no impact up to 10× the unit-level motion"))?;
+    let first = scan(&coarse)?
+        .ok_or_else(|| Error::invalid("unit", "no impact up to 10× the unit-level motion"))?;
     let lo = first - 0.05;
     let fine: Vec<f64> = (1..=20)
         .map(|k| lo + 0.0025 * k as f64)
         .filter(|x| *x > 0.0)
         .collect();
-    let unit_first_impact = first_impact_scale(
-        sys,
-        ModelChoice::Auto,
-        unit,
-        cabinets,
-        ey_m,
-        angle_deg,
-        &fine,
-        &o,
-    )?
-    .unwrap_or(first);
+    let unit_first_impact = scan(&fine)?.unwrap_or(first);
     let factor = unit_first_impact / target_scale;
     let mut rec = unit.clone();
     for a in rec.accel.iter_mut() {
