@@ -143,11 +143,17 @@ pub fn read_text(path: &std::path::Path) -> Result<String> {
         path: path.to_path_buf(),
         reason: source,
     })?;
+    decode_text(bytes, &path.display().to_string())
+}
+
+/// The text of a file's bytes, naming (as `name`) the line of the first invalid UTF-8 byte:
+/// [`read_text`] without the file, for input that is already in memory.
+pub fn decode_text(bytes: Vec<u8>, name: &str) -> Result<String> {
     String::from_utf8(bytes).map_err(|e| {
         let good = e.utf8_error().valid_up_to();
         let line = e.as_bytes()[..good].iter().filter(|b| **b == b'\n').count() + 1;
         Error::parse(
-            path.display().to_string(),
+            name,
             line,
             "text",
             "not valid UTF-8 (save the file as UTF-8; Latin-1 characters such as ° or µ need converting)",

@@ -81,9 +81,14 @@ impl StudySpec {
     pub fn read(dir: &Path) -> Result<Self> {
         let path = dir.join("study.json");
         let text = std::fs::read_to_string(&path).map_err(Error::io(&path))?;
-        serde_json::from_str(&text).map_err(|e| {
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses the text of a `study.json`; `name` names it in errors.
+    pub fn parse(text: &str, name: &str) -> Result<Self> {
+        serde_json::from_str(text).map_err(|e| {
             Error::parse(
-                path.display().to_string(),
+                name,
                 e.line(),
                 "study.json",
                 format!("not a ris study file: {e}"),

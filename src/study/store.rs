@@ -155,7 +155,12 @@ pub fn read(path: &Path) -> Result<(Vec<PointResult>, bool)> {
         path: path.to_path_buf(),
         reason: source,
     })?;
-    let name = path.display().to_string();
+    parse(&text, &path.display().to_string())
+}
+
+/// Parses the text of a results file; `name` names it in errors. A torn last line (no line
+/// end) is dropped and reported as `true` in the second field.
+pub fn parse(text: &str, name: &str) -> Result<(Vec<PointResult>, bool)> {
     let mut lines: Vec<&str> = text.split('\n').collect();
     let torn = !text.is_empty() && !text.ends_with('\n');
     if torn {
@@ -167,7 +172,7 @@ pub fn read(path: &Path) -> Result<(Vec<PointResult>, bool)> {
         if i == 0 {
             if l != HEADER {
                 return Err(Error::parse(
-                    &name,
+                    name,
                     1,
                     "header",
                     format!("not a ris results file (expected '{HEADER}')"),
@@ -178,7 +183,7 @@ pub fn read(path: &Path) -> Result<(Vec<PointResult>, bool)> {
         if l.is_empty() {
             continue;
         }
-        out.push(parse_row(l, &name, i + 1)?);
+        out.push(parse_row(l, name, i + 1)?);
     }
     Ok((out, torn))
 }

@@ -123,15 +123,20 @@ impl Record {
     /// Reads a record, choosing the reader by extension: `.at2` → PEER AT2, else CSV.
     pub fn from_file(path: &Path) -> Result<Self> {
         let text = crate::error::read_text(path)?;
-        let name = path.display().to_string();
-        let is_at2 = path
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses a record's text, choosing the reader by the extension of `name` (which names
+    /// the file in errors): `.at2` → PEER AT2, else CSV.
+    pub fn parse(text: &str, name: &str) -> Result<Self> {
+        let is_at2 = Path::new(name)
             .extension()
             .and_then(|e| e.to_str())
             .is_some_and(|e| e.eq_ignore_ascii_case("at2"));
         if is_at2 {
-            at2::parse(&text, &name)
+            at2::parse(text, name)
         } else {
-            csv::parse(&text, &name)
+            csv::parse(text, name)
         }
     }
 
