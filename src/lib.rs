@@ -3,7 +3,8 @@
 //! The study library of ris, built on the physics crate [`ris_core`]: the paper's
 //! incremental dynamic analysis ([`study`]: grid, store, performance tables, the parallel
 //! runner and its identity, the level of a synthetic floor motion) and the SVG figures
-//! ([`plot`]). The `ris` command line is a thin layer over it.
+//! ([`plot`]), and the text forms of the command line's values ([`values`]). The `ris`
+//! command line is a thin layer over it.
 //!
 //! ```no_run
 //! use ris::study::{Grid, Study};
@@ -19,5 +20,6 @@
 pub mod error;
 pub mod plot;
 pub mod study;
+pub mod values;
 
 pub use error::{Error, Result};

@@ -2,10 +2,12 @@
 //! how they map onto the model's parameter Jacobian (R, s, r_o, lip stiffness, c_1..c_n).
 
 use crate::error::{Error, Result};
+use crate::record::Channel;
 use ris_core::damping::DampingModel;
 use ris_core::system::LipKind;
 use ris_core::{Geometry, System};
 use serde::Serialize;
+use std::collections::BTreeMap;
 
 /// What a parameter is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -153,6 +155,56 @@ pub fn apply_bounds(params: &mut [Param], spec: &str) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Parses a noise specification "channel=sigma,..." (`ux=0.0005,ax_g=0.005`): each
+/// channel's σ in its unit, a positive number. Errors name the argument `noise`.
+pub fn parse_noise(spec: &str) -> Result<BTreeMap<Channel, f64>> {
+    let mut given = BTreeMap::new();
+    for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (k, v) = item.split_once('=').ok_or_else(|| {
+            Error::invalid("noise", format!("expected channel=sigma, got '{item}'"))
+        })?;
+        let c = Channel::from_column(k.trim()).ok_or_else(|| {
+            Error::invalid(
+                "noise",
+                format!("unknown channel '{k}' (ux, uy, theta, ax_g, ay_g)"),
+            )
+        })?;
+        let s: f64 = v
+            .trim()
+            .parse()
+            .map_err(|_| Error::invalid("noise", format!("'{v}' is not a number")))?;
+        if !(s > 0.0 && s.is_finite()) {
+            return Err(Error::invalid(
+                "noise",
+                format!("{}: σ must be a positive number, got {s}", c.column()),
+            ));
+        }
+        given.insert(c, s);
+    }
+    Ok(given)
+}
+
+/// Parses a time window "T0:T1" (s), T0 below T1; an infinite end leaves that side open.
+/// Errors name the argument `window`.
+pub fn parse_window(spec: &str) -> Result<(f64, f64)> {
+    let (x, y) = spec
+        .split_once(':')
+        .ok_or_else(|| Error::invalid("window", format!("expected T0:T1, got '{spec}'")))?;
+    let time = |s: &str| {
+        s.trim()
+            .parse::<f64>()
+            .map_err(|_| Error::invalid("window", format!("'{s}' is not a number in '{spec}'")))
+    };
+    let (t0, t1) = (time(x)?, time(y)?);
+    if !(t0 < t1) {
+        return Err(Error::invalid(
+            "window",
+            format!("{spec}: T0 must be below T1"),
+        ));
+    }
+    Ok((t0, t1))
 }
 
 /// The parameter's value in `sys`.
@@ -323,6 +375,35 @@ mod tests {
         assert!(parse_fit("damping_scale,damping_plank", 2).is_err());
         assert!(apply_bounds(&mut p, "slope=0.3:0.1").is_err());
         assert!(apply_bounds(&mut p, "radius=0:1").is_err());
+    }
+
+    #[test]
+    fn noise_and_window_specifications() {
+        let given = parse_noise(" ux=0.0005, ax_g = 5e-3,").unwrap();
+        assert_eq!(given[&Channel::Ux], 0.0005);
+        assert_eq!(given[&Channel::AxG], 0.005);
+        assert!(parse_noise("").unwrap().is_empty());
+        for (bad, want) in [
+            ("ux", "expected channel=sigma, got 'ux'"),
+            ("uz=1", "unknown channel 'uz'"),
+            ("ux=x", "'x' is not a number"),
+            ("ux=-1", "ux: σ must be a positive number, got -1"),
+            ("theta=NaN", "positive number, got NaN"),
+        ] {
+            let e = parse_noise(bad).unwrap_err().to_string();
+            assert!(e.starts_with("noise: ") && e.contains(want), "{bad}: {e}");
+        }
+        assert_eq!(parse_window("0:6").unwrap(), (0.0, 6.0));
+        assert_eq!(parse_window(" 1.5 : inf").unwrap(), (1.5, f64::INFINITY));
+        for (bad, want) in [
+            ("6", "expected T0:T1, got '6'"),
+            ("a:1", "'a' is not a number in 'a:1'"),
+            ("3:1", "3:1: T0 must be below T1"),
+            ("nan:1", "T0 must be below T1"),
+        ] {
+            let e = parse_window(bad).unwrap_err().to_string();
+            assert!(e.starts_with("window: ") && e.contains(want), "{bad}: {e}");
+        }
     }
 
     #[test]

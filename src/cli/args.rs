@@ -1,6 +1,7 @@
 //! Flags shared by subcommands: the system description and its overrides.
 
 use anyhow::{Context, Result};
+use ris::values;
 use ris_core::System;
 use ris_core::system::LipKind;
 use std::path::PathBuf;
@@ -146,98 +147,42 @@ impl SystemArgs {
     }
 }
 
-/// Parses a JSON array of numbers (for `--state` and `--initial-state`).
-pub fn parse_vector(text: &str, what: &str) -> Result<Vec<f64>> {
-    let v: Vec<f64> = serde_json::from_str(text).with_context(|| {
-        format!("{what}: expected a JSON array of numbers like '[0.01, 0, 0]', got '{text}'")
-    })?;
-    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        anyhow::bail!("{what}: value {} is not finite", i + 1);
+/// The flag behind a library argument's name (`initial_state` → `--initial-state`).
+fn flag(name: &str) -> String {
+    format!("--{}", name.replace('_', "-"))
+}
+
+/// The message of a value parser's error, without the argument's name, for clap (which
+/// names the flag itself).
+fn message(e: ris::Error) -> String {
+    match e {
+        ris::Error::Invalid { message, .. } => message,
+        other => other.to_string(),
     }
-    Ok(v)
+}
+
+/// Parses a JSON array of numbers (for `--state` and `--initial-state`); `name` is the
+/// argument's name (`state`), and the error names its flag.
+pub fn parse_vector(text: &str, name: &str) -> Result<Vec<f64>> {
+    values::vector(text, name).map_err(|e| anyhow::anyhow!("{}: {}", flag(name), message(e)))
 }
 
 /// Parses two comma-separated finite numbers ("AX,AY", "LO,HI").
 pub fn parse_pair(text: &str) -> std::result::Result<[f64; 2], String> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    match parts[..] {
-        [a, b] => {
-            let p = |s: &str| {
-                s.parse::<f64>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| format!("'{s}' is not a finite number"))
-            };
-            Ok([p(a)?, p(b)?])
-        }
-        _ => Err(format!(
-            "expected two comma-separated numbers, got '{text}'"
-        )),
-    }
+    values::pair(text, "pair").map_err(message)
 }
 
 /// Parses a comma list of numbers ("0,0.12,0.24").
 pub fn parse_list(text: &str) -> std::result::Result<Vec<f64>, String> {
-    text.split(',')
-        .map(|p| {
-            p.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    format!("'{p}' is not a finite number (expected a comma list like 0,0.12,0.24)")
-                })
-        })
-        .collect()
+    values::list(text, "list").map_err(message)
 }
 
 /// Parses a comma list of integers.
 pub fn parse_usize_list(text: &str) -> std::result::Result<Vec<usize>, String> {
-    text.split(',')
-        .map(|p| {
-            p.trim().parse::<usize>().map_err(|_| {
-                format!("'{p}' is not a whole number (expected a comma list like 1,2,4,8)")
-            })
-        })
-        .collect()
+    values::usize_list(text, "list").map_err(message)
 }
 
 /// Parses scales: a comma list, or a range start:stop:step (stop included).
 pub fn parse_scales(text: &str) -> std::result::Result<Vec<f64>, String> {
-    let parts: Vec<&str> = text.split(':').collect();
-    match parts[..] {
-        [a, b, c] => {
-            let p = |s: &str| {
-                s.trim()
-                    .parse::<f64>()
-                    .map_err(|_| format!("'{s}' is not a number in the range '{text}'"))
-            };
-            let (start, stop, step) = (p(a)?, p(b)?, p(c)?);
-            if !(step > 0.0) || stop < start {
-                return Err(format!(
-                    "range '{text}' needs start <= stop and a positive step"
-                ));
-            }
-            if !(start.is_finite() && stop.is_finite()) {
-                return Err(format!("range '{text}' needs finite ends"));
-            }
-            let count = ((stop - start) / step + 1e-9).floor();
-            if count >= 1e6 {
-                return Err(format!(
-                    "range '{text}' has {count:.0} scales; at most a million are allowed"
-                ));
-            }
-            let n = count as usize;
-            // values rounded to the step's decimals so that 0.05·k prints as 0.35, not 0.35000000000000003
-            let digits = (-(step.log10().floor())).max(0.0) as i32 + 3;
-            let r = 10f64.powi(digits);
-            Ok((0..=n)
-                .map(|k| ((start + k as f64 * step) * r).round() / r)
-                .collect())
-        }
-        [_] => parse_list(text),
-        _ => Err(format!(
-            "expected a comma list or start:stop:step, got '{text}'"
-        )),
-    }
+    values::scales(text, "scales").map_err(message)
 }

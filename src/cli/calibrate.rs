@@ -2,14 +2,11 @@
 
 use super::args::BaseSystemArgs;
 use anyhow::{Context, Result};
-use ris_calibrate::params::{apply_bounds, parse_fit};
-use ris_calibrate::{
-    Channel, FitSettings, FreeResponseRecord, JacobianSource, Problem, StartFrom, fit,
-};
+use ris_calibrate::params::{apply_bounds, parse_fit, parse_noise, parse_window};
+use ris_calibrate::{FitSettings, FreeResponseRecord, JacobianSource, Problem, StartFrom, fit};
 use ris_core::integrate::Tolerances;
 use ris_core::record::Interpolation;
 use serde_json::json;
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -151,33 +148,8 @@ pub fn run(a: Args) -> Result<()> {
 fn run_inner(a: Args) -> Result<()> {
     let start = Instant::now();
     let base = a.system.build_unchecked()?;
-    let mut given = BTreeMap::new();
-    for item in a.noise.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let (k, v) = item
-            .split_once('=')
-            .with_context(|| format!("--noise: expected channel=sigma, got '{item}'"))?;
-        let c = Channel::from_column(k.trim()).with_context(|| {
-            format!("--noise: unknown channel '{k}' (ux, uy, theta, ax_g, ay_g)")
-        })?;
-        let s: f64 = v
-            .trim()
-            .parse()
-            .with_context(|| format!("--noise: '{v}' is not a number"))?;
-        given.insert(c, s);
-    }
-    let window = match &a.window {
-        Some(w) => {
-            let (x, y) = w
-                .split_once(':')
-                .with_context(|| format!("--window: expected T0:T1, got '{w}'"))?;
-            let (t0, t1) = (x.trim().parse::<f64>()?, y.trim().parse::<f64>()?);
-            if !(t0 < t1) {
-                anyhow::bail!("--window {w}: T0 must be below T1");
-            }
-            Some((t0, t1))
-        }
-        None => None,
-    };
+    let given = parse_noise(&a.noise)?;
+    let window = a.window.as_deref().map(parse_window).transpose()?;
     let mut problems = Vec::new();
     for path in &a.records {
         let rec = FreeResponseRecord::from_file_with_cutoff(path, a.input_cutoff)?;

@@ -60,7 +60,7 @@ impl Eval<'_> {
 
 pub fn run(a: Args) -> Result<()> {
     let sys = a.system.build()?;
-    let x = parse_vector(&a.state, "--state")?;
+    let x = parse_vector(&a.state, "state")?;
     let model = AnyModel::with_choice(&sys, a.model.unwrap_or_default())?;
     let out = Eval { x: &x, a: &a }.on(&model)?;
     out!("{out}");

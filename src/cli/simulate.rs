@@ -170,7 +170,7 @@ impl<S: Signal> Run<'_, S> {
         opts.peak_sampling = a.peaks;
         opts.step.max_steps = a.max_steps;
         if let Some(s) = &a.initial_state {
-            let x0 = parse_vector(s, "--initial-state")?;
+            let x0 = parse_vector(s, "initial_state")?;
             if x0.len() != model.n_states() {
                 bail!(
                     "--initial-state: N = {} needs {} values (6 + 2 per bearing), got {}",
