@@ -82,8 +82,8 @@ pub fn scales(text: &str, name: &str) -> Result<Vec<f64>> {
     }
 }
 
-/// The values of the range `text` (its parts `start`, `stop`, `step`), rounded to the
-/// step's decimals so that 0.05·k prints as 0.35, not 0.35000000000000003.
+/// The values of the range `text` (its parts `start`, `stop`, `step`), each rounded to 15
+/// significant digits so that 0.05·k prints as 0.35, not 0.35000000000000003, and distinct.
 fn range(text: &str, parts: [&str; 3], name: &str) -> Result<Vec<f64>> {
     let bad = |why: String| Error::invalid(name, why);
     let p = |s: &str| {
@@ -100,17 +100,31 @@ fn range(text: &str, parts: [&str; 3], name: &str) -> Result<Vec<f64>> {
     if !(start.is_finite() && stop.is_finite()) {
         return Err(bad(format!("range '{text}' needs finite ends")));
     }
+    if !step.is_finite() {
+        return Err(bad(format!("range '{text}' needs a finite step")));
+    }
     let count = ((stop - start) / step + 1e-9).floor();
     if count >= MAX_RANGE_VALUES {
         return Err(bad(format!(
             "range '{text}' has {count:.0} scales; at most a million are allowed"
         )));
     }
-    let digits = (-(step.log10().floor())).max(0.0) as i32 + 3;
-    let r = 10f64.powi(digits);
-    Ok((0..=count as usize)
-        .map(|k| ((start + k as f64 * step) * r).round() / r)
-        .collect())
+    let values: Vec<f64> = (0..=count as usize)
+        .map(|k| round15(start + k as f64 * step))
+        .collect();
+    // a step below the values' resolution would repeat them (1e17:1e17+10:1)
+    if values.windows(2).any(|w| !(w[1] > w[0])) {
+        return Err(bad(format!(
+            "range '{text}': the step is too small to tell values of this size apart"
+        )));
+    }
+    Ok(values)
+}
+
+/// `x` rounded to 15 significant digits (an f64 holds 15 to 17): the value a person wrote
+/// when `x` is one that adding steps has blurred in its last digits.
+fn round15(x: f64) -> f64 {
+    format!("{x:.14e}").parse().unwrap_or(x)
 }
 
 /// A finite number, or none.
@@ -132,6 +146,19 @@ mod tests {
         assert_eq!(s.len(), 20);
         assert_eq!(s[6], 0.35);
         assert_eq!(scales("0.5,1", "scales").unwrap(), vec![0.5, 1.0]);
+        // the start's digits are kept, and a tiny step does not overflow the rounding
+        assert_eq!(
+            scales("0.123456:2:1", "s").unwrap(),
+            vec![0.123456, 1.123456]
+        );
+        assert_eq!(scales("0:0:5e-324", "s").unwrap(), vec![0.0]);
+        let paper: Vec<f64> = (1..=20)
+            .map(|k| (k as f64 * 0.05 * 1e5).round() / 1e5)
+            .collect();
+        assert_eq!(
+            s, paper,
+            "the paper's scales, as the step's decimals round them"
+        );
     }
 
     #[test]
@@ -143,7 +170,15 @@ mod tests {
         assert!(msg(pair("1,2,3", "ag").unwrap_err()).contains("invalid ag: expected two"));
         assert!(msg(vector("[1,", "state").unwrap_err()).starts_with("invalid state"));
         for bad in [
-            "1:0:0.1", "0:1:0", "0:1:-1", "0:inf:1", "0:1:1e-9", "a:1:1", "1:2",
+            "1:0:0.1",
+            "0:1:0",
+            "0:1:-1",
+            "0:inf:1",
+            "0:1:1e-9",
+            "a:1:1",
+            "1:2",
+            "0:1:inf",
+            "1e17:100000000000000010:1",
         ] {
             let e = msg(scales(bad, "scales").unwrap_err());
             assert!(e.starts_with("invalid scales:") && e.contains(bad), "{e}");
