@@ -89,6 +89,7 @@ impl Record {
         if !time.iter().all(|t| t.is_finite()) || !accel.iter().flatten().all(|a| a.is_finite()) {
             return Err(Error::invalid(name, "non-finite sample"));
         }
+        check_segments(name, &time, &accel)?;
         // the array starts at rest at t = 0: a record that begins earlier (pre-event
         // samples at negative times) is shifted to begin there, and says so
         let mut warnings = Vec::new();
@@ -184,6 +185,45 @@ impl Record {
             .map(|(a, t)| (a[0].hypot(a[1]), *t))
             .fold((0.0, 0.0), |m, x| if x.0 > m.0 { x } else { m })
     }
+}
+
+/// Checks what interpolating between samples needs, on the times as [`Record::new`] shifts
+/// them to begin at t = 0 at the latest: each still finite and strictly after the one
+/// before, at a spacing whose reciprocal is finite, and neighbouring accelerations whose
+/// difference is finite.
+fn check_segments(name: &str, time: &[f64], accel: &[[f64; 2]]) -> Result<()> {
+    let t0 = time[0].min(0.0);
+    for (k, (t, a)) in time.windows(2).zip(accel.windows(2)).enumerate() {
+        let (a_t, b_t) = (t[0] - t0, t[1] - t0);
+        let span = b_t - a_t;
+        if !(b_t.is_finite() && span > 0.0 && (1.0 / span).is_finite()) {
+            return Err(Error::invalid(
+                name,
+                format!(
+                    "samples {} and {} (t = {} s and {} s) cannot be told apart in floating \
+                     point once the record begins at t = 0",
+                    k + 1,
+                    k + 2,
+                    t[0],
+                    t[1]
+                ),
+            ));
+        }
+        if !(a[1][0] - a[0][0]).is_finite() || !(a[1][1] - a[0][1]).is_finite() {
+            return Err(Error::invalid(
+                name,
+                format!(
+                    "samples {} and {}: accelerations {:?} and {:?} m/s² differ by more than \
+                     floating point holds",
+                    k + 1,
+                    k + 2,
+                    a[0],
+                    a[1]
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl Signal for Record {
@@ -338,6 +378,26 @@ mod tests {
         }
         assert_eq!(r.sample(1.5), [0.0, 0.0]);
         assert_eq!(r.sample(-0.1), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn samples_floating_point_cannot_interpolate_between_are_errors() {
+        let r = |t: Vec<f64>, a: Vec<[f64; 2]>| Record::new("r", t, a, false).unwrap_err();
+        let e = r(vec![0.0, 1e-310], vec![[0.0; 2]; 2]).to_string();
+        assert!(e.starts_with("invalid r: samples 1 and 2"), "{e}");
+        // shifted to begin at 0, the last two samples become one, or leave floating point
+        let e = r(vec![-1e20, 0.0, 1.0], vec![[0.0; 2]; 3]).to_string();
+        assert!(e.contains("samples 2 and 3"), "{e}");
+        assert!(
+            r(vec![-1e308, 1e308], vec![[0.0; 2]; 2])
+                .to_string()
+                .contains("t = 0")
+        );
+        let e = r(vec![0.0, 1.0], vec![[1e308, 0.0], [-1e308, 0.0]]).to_string();
+        assert!(
+            e.contains("differ by more than floating point holds"),
+            "{e}"
+        );
     }
 
     #[test]
