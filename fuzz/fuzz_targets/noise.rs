@@ -1,0 +1,8 @@
+//! cargo-fuzz target `noise`: [`targets::noise`] on each input.
+#![no_main]
+
+#[allow(dead_code)]
+#[path = "../targets.rs"]
+mod targets;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| targets::noise(data));
