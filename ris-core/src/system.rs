@@ -272,6 +272,16 @@ impl System {
             LipKind::Linear => positive("bowl.lip_slope", b.lip_slope)?,
             LipKind::Hertz => positive("bowl.hertz_k", b.hertz_k)?,
         }
+        // the lip not in use is still written out by `to_toml_commented`, where Rust's
+        // `NaN` is not TOML's `nan`: the file would not read back
+        for (field, v) in [("bowl.lip_slope", b.lip_slope), ("bowl.hertz_k", b.hertz_k)] {
+            if !v.is_finite() {
+                return Err(Error::invalid(
+                    field,
+                    format!("must be a finite number (even for the lip not in use), got {v}"),
+                ));
+            }
+        }
         if !(self.balls.mass_kg.is_finite() && self.balls.mass_kg >= 0.0) {
             return Err(Error::invalid(
                 "balls.mass_kg",
@@ -292,6 +302,12 @@ impl System {
             return Err(Error::invalid(
                 "damping.law",
                 format!("coefficients must be finite, got {law:?}"),
+            ));
+        }
+        if let Some(c) = d.per_bearing_ns_per_m.iter().find(|c| !c.is_finite()) {
+            return Err(Error::invalid(
+                "damping.per_bearing_ns_per_m",
+                format!("coefficients must be finite, got {c}"),
             ));
         }
         if d.model == DampingModel::PerBearing {
@@ -635,6 +651,17 @@ mod tests {
         let e = System::from_toml_str(&broken, "t").unwrap_err().to_string();
         assert!(e.contains("damping.law"), "{e}");
         assert!(at > 0);
+        // the lip and damping values not in use are written out, so must be finite too
+        for (table, key) in [("bowl", "hertz_k"), ("damping", "per_bearing_ns_per_m")] {
+            let value = if key == "hertz_k" {
+                "nan"
+            } else {
+                "[1.0, inf]"
+            };
+            let (broken, at) = set(table, key, value);
+            let e = System::from_toml_str(&broken, "t").unwrap_err().to_string();
+            assert!(e.starts_with(&format!("t:{at}: {table}.{key}")), "{e}");
+        }
     }
 
     #[test]
