@@ -209,14 +209,17 @@ impl FreeResponseRecord {
             };
             let (k, v) = (k.trim(), v.trim());
             let num = || {
-                v.parse::<f64>().map_err(|_| {
-                    Error::from(ris_core::Error::parse(
-                        path,
-                        i + 1,
-                        k,
-                        format!("expected a number, found '{v}'"),
-                    ))
-                })
+                v.parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| {
+                        Error::from(ris_core::Error::parse(
+                            path,
+                            i + 1,
+                            k,
+                            format!("expected a finite number, found '{v}'"),
+                        ))
+                    })
             };
             match k {
                 "cabinets" => {
@@ -515,5 +518,12 @@ mod tests {
                 .unwrap_err()
                 .to_string();
         assert!(e.contains("r.csv:1: cabinets"), "{e}");
+        let e = FreeResponseRecord::parse(&format!("# ey_m = NaN\nt,agx,agy,ux\n{rows}"), "r.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("r.csv:1: ey_m: expected a finite number"),
+            "{e}"
+        );
     }
 }
