@@ -4,8 +4,9 @@
 
 use crate::error::{Error, Result};
 
-/// The most values a range may hold (a typo in its step must not allocate gigabytes).
-pub const MAX_RANGE_VALUES: f64 = 1e6;
+/// The most values a range may hold: far more scales than any study runs, so that a typo in
+/// the step fails at once instead of allocating and rounding for seconds.
+pub const MAX_RANGE_VALUES: f64 = 1e5;
 
 /// A comma list of finite numbers ("0,0.12,0.24").
 pub fn list(text: &str, name: &str) -> Result<Vec<f64>> {
@@ -106,7 +107,7 @@ fn range(text: &str, parts: [&str; 3], name: &str) -> Result<Vec<f64>> {
     let count = ((stop - start) / step + 1e-9).floor();
     if count >= MAX_RANGE_VALUES {
         return Err(bad(format!(
-            "range '{text}' has {count:.0} scales; at most a million are allowed"
+            "range '{text}' has {count:.0} scales; at most {MAX_RANGE_VALUES} are allowed"
         )));
     }
     let values: Vec<f64> = (0..=count as usize)
@@ -175,6 +176,7 @@ mod tests {
             "0:1:-1",
             "0:inf:1",
             "0:1:1e-9",
+            "0.1:522463:1",
             "a:1:1",
             "1:2",
             "0:1:inf",
