@@ -13,9 +13,13 @@ mod targets;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 /// Cases per target and kind of input when `PROPTEST_CASES` does not say.
 const DEFAULT_CASES: u32 = 384;
+
+/// What counts as a hang (libFuzzer's `-timeout=1`).
+const HANG: Duration = Duration::from_secs(1);
 
 /// Fragments of the formats, and numbers at the edges of what the readers accept.
 const TOKENS: &[&str] = &[
@@ -166,6 +170,7 @@ fn runner() -> TestRunner {
     })
 }
 
+/// The repository's root.
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
 }
@@ -220,6 +225,9 @@ enum Op {
     Flip(usize, u8),
     /// Replace a number (a run of digits, signs, points and exponents) by another.
     Number(usize, usize),
+    /// Replace the value after a `=` (a TOML value, `# key = value`, `name=lo:hi`) by a
+    /// number.
+    Value(usize, usize),
     /// Repeat a line.
     RepeatLine(usize, usize),
     /// Remove a line.
@@ -230,17 +238,20 @@ enum Op {
     Truncate(usize),
 }
 
+/// Any one change, at any position (taken modulo the input's length); numbers and values
+/// are replaced more often, since that is where the readers' edge cases are.
 fn op() -> impl Strategy<Value = Op> {
     let at = any::<usize>();
     prop_oneof![
-        (at, 0..TOKENS.len()).prop_map(|(p, t)| Op::Insert(p, t)),
-        (at, 1usize..16).prop_map(|(p, n)| Op::Delete(p, n)),
-        (at, 0u8..8).prop_map(|(p, b)| Op::Flip(p, b)),
-        (at, 0..NUMBERS.len()).prop_map(|(p, t)| Op::Number(p, t)),
-        (at, 1usize..4).prop_map(|(p, n)| Op::RepeatLine(p, n)),
-        at.prop_map(Op::DeleteLine),
-        (at, at).prop_map(|(a, b)| Op::SwapLines(a, b)),
-        at.prop_map(Op::Truncate),
+        1 => (at, 0..TOKENS.len()).prop_map(|(p, t)| Op::Insert(p, t)),
+        1 => (at, 1usize..16).prop_map(|(p, n)| Op::Delete(p, n)),
+        1 => (at, 0u8..8).prop_map(|(p, b)| Op::Flip(p, b)),
+        3 => (at, 0..NUMBERS.len()).prop_map(|(p, t)| Op::Number(p, t)),
+        3 => (at, 0..NUMBERS.len()).prop_map(|(p, t)| Op::Value(p, t)),
+        1 => (at, 1usize..4).prop_map(|(p, n)| Op::RepeatLine(p, n)),
+        1 => at.prop_map(Op::DeleteLine),
+        1 => (at, at).prop_map(|(a, b)| Op::SwapLines(a, b)),
+        1 => at.prop_map(Op::Truncate),
     ]
 }
 
@@ -260,6 +271,23 @@ fn numbers(s: &[u8]) -> Vec<(usize, usize)> {
             }
         }
         k += 1;
+    }
+    out
+}
+
+/// The spans of the values after each `=`: to the next blank, comment, comma or colon.
+fn values(s: &[u8]) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    for (k, _) in s.iter().enumerate().filter(|(_, b)| **b == b'=') {
+        let mut a = k + 1;
+        while a < s.len() && s[a] == b' ' {
+            a += 1;
+        }
+        let len = s[a..]
+            .iter()
+            .position(|b| b" \t\r\n#,:".contains(b))
+            .unwrap_or(s.len() - a);
+        out.push((a, a + len));
     }
     out
 }
@@ -300,6 +328,13 @@ fn mutate(seed: &[u8], ops: &[Op]) -> Vec<u8> {
             }
             Op::Number(p, t) => {
                 let spans = numbers(&s);
+                if !spans.is_empty() {
+                    let (a, b) = spans[p % spans.len()];
+                    s.splice(a..b, NUMBERS[t].bytes());
+                }
+            }
+            Op::Value(p, t) => {
+                let spans = values(&s);
                 if !spans.is_empty() {
                     let (a, b) = spans[p % spans.len()];
                     s.splice(a..b, NUMBERS[t].bytes());
@@ -420,6 +455,7 @@ fuzz_tests!(
     window,
 );
 
+/// Every input that found a bug passes its target now, within [`HANG`].
 #[test]
 fn regressions_replay_through_their_targets() {
     let dir = root().join("fuzz/corpus-regressions");
@@ -436,8 +472,11 @@ fn regressions_replay_through_their_targets() {
             .unwrap_or_else(|| panic!("fuzz/corpus-regressions/{name} names no target"));
         for file in files(&path) {
             let input = std::fs::read(&file).unwrap();
+            let start = Instant::now();
             if std::panic::catch_unwind(|| target(&input)).is_err() {
                 failed.push(file.display().to_string());
+            } else if start.elapsed() > HANG {
+                failed.push(format!("{} (took {:?})", file.display(), start.elapsed()));
             }
             replayed += 1;
         }
@@ -447,6 +486,7 @@ fn regressions_replay_through_their_targets() {
     eprintln!("{replayed} regression inputs replayed");
 }
 
+/// The two harnesses cover the same targets.
 #[test]
 fn every_target_has_a_cargo_fuzz_target_and_seeds() {
     for (name, _) in targets::ALL {
