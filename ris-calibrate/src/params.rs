@@ -201,7 +201,7 @@ pub fn parse_window(spec: &str) -> Result<(f64, f64)> {
     if !(t0 < t1) {
         return Err(Error::invalid(
             "window",
-            format!("{spec}: T0 must be below T1"),
+            format!("T0 must be below T1, got '{spec}'"),
         ));
     }
     Ok((t0, t1))
@@ -398,7 +398,7 @@ mod tests {
         for (bad, want) in [
             ("6", "expected T0:T1, got '6'"),
             ("a:1", "'a' is not a number in 'a:1'"),
-            ("3:1", "3:1: T0 must be below T1"),
+            ("3:1", "T0 must be below T1, got '3:1'"),
             ("nan:1", "T0 must be below T1"),
         ] {
             let e = parse_window(bad).unwrap_err().to_string();
