@@ -273,4 +273,16 @@ fn an_absurd_floor_motion_stops_at_once_saying_where() {
     assert!(start.elapsed().as_secs_f64() < 5.0, "{:?}", start.elapsed());
     assert!(err.contains("left the model's domain at t = "), "{err}");
     assert!(err.contains("the ball of bearing 1 is r = "), "{err}");
+    // the record itself was suspect: its peak is named before the run
+    assert!(
+        err.contains("sample 2 (t = 0.01 s) has |ü_g| = 1.0000e9 m/s²"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_run_past_its_step_budget_fails_naming_it() {
+    let (ok, _, err) = ris(&["simulate", "--duration", "1", "--max-steps", "100"]);
+    assert!(!ok);
+    assert!(err.contains("more than 100 steps before t = 0."), "{err}");
 }

@@ -60,6 +60,24 @@ pub enum Error {
         /// Where the state was.
         detail: String,
     },
+    /// The step size collapsed: many attempts advanced time by almost nothing.
+    #[error(
+        "{method}: the step size collapsed at t = {t:.6} s: {attempts} steps advanced only {advanced:.3e} s (h = {h:.3e} s){detail}"
+    )]
+    NoProgress {
+        /// The integration method.
+        method: String,
+        /// Time reached.
+        t: f64,
+        /// The attempts (accepted and rejected steps) the advance was measured over.
+        attempts: usize,
+        /// How far time advanced over them (s).
+        advanced: f64,
+        /// The step size last tried.
+        h: f64,
+        /// Where the state was.
+        detail: String,
+    },
     /// An accepted state left the region the model describes (a ball far outside the bowl).
     #[error("{method}: the state left the model's domain at t = {t:.6} s: {detail}")]
     OutsideDomain {
@@ -111,6 +129,7 @@ impl Error {
         match &mut self {
             Error::StepSizeUnderflow { detail, .. }
             | Error::TooManySteps { detail, .. }
+            | Error::NoProgress { detail, .. }
             | Error::OutsideDomain { detail, .. }
             | Error::NonFinite { detail, .. } => {
                 detail.push_str(", ");
@@ -126,6 +145,7 @@ impl Error {
         match self {
             Error::StepSizeUnderflow { t, .. }
             | Error::TooManySteps { t, .. }
+            | Error::NoProgress { t, .. }
             | Error::OutsideDomain { t, .. }
             | Error::NonFinite { t, .. } => Some(*t),
             _ => None,

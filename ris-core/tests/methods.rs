@@ -98,7 +98,7 @@ fn a_failure_names_the_time_the_method_and_the_bearing_in_the_impact_region() {
     for method in Method::ALL {
         let opts = SimOptions::new(30.0)
             .with_method(method)
-            .with_step(StepSettings::default().with_max_steps(3500));
+            .with_step(StepSettings::default().with_max_steps(Some(3500)));
         let e = simulate(&m, &g, &opts, &mut ris_core::integrate::NoObserver)
             .unwrap_err()
             .to_string();

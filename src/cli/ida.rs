@@ -77,9 +77,10 @@ struct RunArgs {
     #[arg(long, value_enum, default_value_t = Switch::On)]
     kinks: Switch,
     /// Step budget per run (accepted and rejected steps); a run beyond it fails, is recorded
-    /// with its reason, and is not retried by a rerun.
-    #[arg(long, value_name = "N", default_value_t = 10_000_000)]
-    max_steps: usize,
+    /// with its reason, and is not retried by a rerun. Default: 100 000 + 100 000 per
+    /// simulated second (+ 2 per forced step).
+    #[arg(long, value_name = "N")]
+    max_steps: Option<usize>,
     /// Which model: compiled (N = 1, 2, 4, 8) or generic. Default: compiled where available.
     #[arg(long, value_name = "KIND")]
     model: Option<ModelChoice>,

@@ -63,8 +63,9 @@ pub struct Args {
     #[arg(long, default_value = "dense")]
     peaks: ris_core::response::PeakSampling,
     /// Step budget (accepted and rejected steps); the run fails, saying where, beyond it.
-    #[arg(long, value_name = "N", default_value_t = 10_000_000)]
-    max_steps: usize,
+    /// Default: 100 000 + 100 000 per simulated second (+ 2 per forced step).
+    #[arg(long, value_name = "N")]
+    max_steps: Option<usize>,
     /// Largest spacing, in seconds, of the dense-output samples the peaks are taken over.
     #[arg(
         long,

@@ -9,7 +9,7 @@ use super::run::run_point;
 use super::store::{self, ResultsFile};
 use crate::error::{Error, Result};
 use rayon::prelude::*;
-use ris_core::integrate::{Atol, StepSettings};
+use ris_core::integrate::Atol;
 use ris_core::model::ModelChoice;
 use ris_core::record::{Record, Signal};
 use ris_core::{SimOptions, System};
@@ -44,9 +44,9 @@ pub struct StudySpec {
     /// A digest of each record's samples (its name alone does not identify it).
     #[serde(default)]
     pub record_digests: Vec<String>,
-    /// The step budget of each run.
-    #[serde(default = "default_max_steps")]
-    pub max_steps: usize,
+    /// The step budget of each run, when set (otherwise scaled with each run's duration).
+    #[serde(default)]
+    pub max_steps: Option<usize>,
     /// The largest step (s), when bounded.
     #[serde(default)]
     pub h_max_s: Option<f64>,
@@ -59,11 +59,6 @@ pub struct StudySpec {
     /// How the peaks' accelerations are sampled (`dense` or `model`).
     #[serde(default = "default_peak_sampling")]
     pub peak_sampling: String,
-}
-
-/// The step budget a study file without one was run with.
-fn default_max_steps() -> usize {
-    StepSettings::default().max_steps
 }
 
 /// The peak sampling interval a study file without one was run with.

@@ -133,32 +133,51 @@ where
         if d.is_empty() { e } else { e.with_detail(&d) }
     };
     let mut h = s.begin(p, t0, y0, &mut stats).min(params.h_max);
-    let bps = p.breakpoints();
-    let mut next_bp = bps.partition_point(|b| *b <= t0);
     let mut kinks = Kinks::new(p, if params.kinks { p.n_kinks() } else { 0 }, t0, y0);
     let mut y_buf = vec![0.0; n];
     let mut y_start = vec![0.0; n];
     let mut t = t0;
+    let bps = p.breakpoints();
+    let in_span = bps.partition_point(|b| *b <= t_end) - bps.partition_point(|b| *b <= t0);
+    let max_steps = params.step_budget(t_end - t0, in_span);
+    let mut next_bp = bps.partition_point(|b| *b <= t0);
+    let mut progress = Progress::new(t0, t_end);
     while t < t_end {
-        if stats.steps + stats.rejected >= params.max_steps {
+        let attempts = stats.steps + stats.rejected;
+        if attempts >= max_steps {
             return Err(fail(
                 Error::TooManySteps {
                     method: method.into(),
                     t,
-                    max_steps: params.max_steps,
+                    max_steps,
                     detail: String::new(),
                 },
                 t,
                 s.y(),
             ));
         }
-        while next_bp < bps.len() && bps[next_bp] <= t {
+        if let Some(advanced) = progress.stalled(attempts, t) {
+            return Err(fail(
+                Error::NoProgress {
+                    method: method.into(),
+                    t,
+                    attempts: Progress::WINDOW,
+                    advanced,
+                    h,
+                    detail: String::new(),
+                },
+                t,
+                s.y(),
+            ));
+        }
+        // a breakpoint within a hair of the current time is behind it (a step that short
+        // would underflow), and one within a hair of the end is the end
+        while next_bp < bps.len() && bps[next_bp] <= t + hair(t) {
             next_bp += 1;
         }
-        let limit = if next_bp < bps.len() {
-            bps[next_bp].min(t_end)
-        } else {
-            t_end
+        let limit = match bps.get(next_bp) {
+            Some(&b) if b < t_end - hair(t_end) => b,
+            _ => t_end,
         };
         let h_wanted = h.min(params.h_max);
         let (h_step, hits) = if t + 1.01 * h_wanted >= limit {
@@ -166,7 +185,7 @@ where
         } else {
             (h_wanted, false)
         };
-        if !(h_step > 16.0 * f64::EPSILON * t.abs().max(1e-300)) {
+        if !(h_step > hair(t)) {
             return Err(fail(
                 Error::StepSizeUnderflow {
                     method: method.into(),
@@ -273,6 +292,53 @@ where
         t,
         y: s.y().to_vec(),
     })
+}
+
+/// The shortest step that can be taken at time t: shorter ones underflow (t + h rounds to
+/// t, or nearly).
+fn hair(t: f64) -> f64 {
+    16.0 * f64::EPSILON * t.abs().max(1e-300)
+}
+
+/// Watches for a step size that has collapsed without reaching underflow: every
+/// [`Progress::WINDOW`] attempts, time must have advanced by at least
+/// [`Progress::MIN_ADVANCE`] of the span. A sound run, even through a stiff impact,
+/// advances by many orders of magnitude more; a collapsed one is stopped within
+/// milliseconds instead of at the step budget.
+struct Progress {
+    min_advance: f64,
+    window_attempts: usize,
+    window_t: f64,
+}
+
+impl Progress {
+    /// Attempts (accepted and rejected steps) per check.
+    const WINDOW: usize = 10_000;
+    /// The least advance per window, as a fraction of the span.
+    const MIN_ADVANCE: f64 = 1e-8;
+
+    fn new(t0: f64, t_end: f64) -> Self {
+        Self {
+            min_advance: Self::MIN_ADVANCE * (t_end - t0),
+            window_attempts: 0,
+            window_t: t0,
+        }
+    }
+
+    /// At `attempts` attempts and time `t`: the advance over the last window when it fell
+    /// short.
+    fn stalled(&mut self, attempts: usize, t: f64) -> Option<f64> {
+        if attempts < self.window_attempts + Self::WINDOW {
+            return None;
+        }
+        let advanced = t - self.window_t;
+        if advanced < self.min_advance {
+            return Some(advanced);
+        }
+        self.window_attempts = attempts;
+        self.window_t = t;
+        None
+    }
 }
 
 /// An accepted step cut short at a kink: observers see it end at `t`.
@@ -475,5 +541,125 @@ impl Kinks {
             }
         }
         self.g_start.copy_from_slice(&self.g_end);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{Dopri5, Dopri5Settings, Integrator, NoObserver};
+    use super::*;
+
+    /// y' = 1, with breakpoints `spacing` apart for the first `count` of them: each ends a
+    /// step, as a record's samples do.
+    struct DenseBreakpoints {
+        breakpoints: Vec<f64>,
+    }
+
+    impl DenseBreakpoints {
+        fn new(spacing: f64, count: usize) -> Self {
+            Self {
+                breakpoints: (1..=count).map(|k| k as f64 * spacing).collect(),
+            }
+        }
+    }
+
+    impl OdeProblem for DenseBreakpoints {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&self, _t: f64, _y: &[f64], dy: &mut [f64]) {
+            dy[0] = 1.0;
+        }
+        fn breakpoints(&self) -> &[f64] {
+            &self.breakpoints
+        }
+    }
+
+    fn dopri5(step: StepSettings) -> Dopri5 {
+        Dopri5::new(Dopri5Settings::new(step))
+    }
+
+    #[test]
+    fn the_default_budget_scales_with_the_span_and_the_forced_step() {
+        let s = StepSettings::default();
+        assert_eq!(s.step_budget(0.05, 0), 105_000);
+        assert_eq!(s.step_budget(30.0, 0), 3_100_000);
+        assert_eq!(s.step_budget(30.0, 6000), 3_112_000);
+        assert_eq!(s.clone().with_h_max(1e-4).step_budget(1.0, 0), 220_000);
+        assert_eq!(
+            s.clone().with_fixed_step(Some(1e-5)).step_budget(1.0, 0),
+            400_000
+        );
+        assert_eq!(s.with_max_steps(Some(7)).step_budget(30.0, 0), 7);
+    }
+
+    #[test]
+    fn the_default_budget_covers_the_steps_breakpoints_force() {
+        // 0.2 s sampled at 1 MHz: 200 000 forced steps, more than 100 000 + 100 000 · 0.2
+        let p = DenseBreakpoints::new(1e-6, 200_000);
+        let out = dopri5(StepSettings::default())
+            .integrate(&p, 0.0, &[0.0], 0.2, &mut NoObserver)
+            .unwrap();
+        assert!(out.stats.steps >= 199_999, "{}", out.stats.steps);
+    }
+
+    #[test]
+    fn a_run_past_its_default_budget_fails_saying_so() {
+        // 0.05 s at h_max = 1e-7 needs 500 000 steps; the default budget is 105 000 + 1 000 000
+        // for the forced step, so this passes, and a budget set by hand stops it
+        let p = DenseBreakpoints::new(1.0, 0);
+        let step = StepSettings::default().with_h_max(1e-7);
+        let out = dopri5(step.clone())
+            .integrate(&p, 0.0, &[0.0], 0.05, &mut NoObserver)
+            .unwrap();
+        assert!((out.y[0] - 0.05).abs() < 1e-12);
+        let err = dopri5(step.with_max_steps(Some(1000)))
+            .integrate(&p, 0.0, &[0.0], 0.05, &mut NoObserver)
+            .unwrap_err();
+        assert!(
+            matches!(
+                err,
+                Error::TooManySteps {
+                    max_steps: 1000,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_collapsed_step_stops_the_run_within_one_window() {
+        // 20 000 breakpoints 1e-13 s apart: 10 000 steps advance 1e-9 s of a 1 s span
+        let p = DenseBreakpoints::new(1e-13, 20_000);
+        let err = dopri5(StepSettings::default())
+            .integrate(&p, 0.0, &[0.0], 1.0, &mut NoObserver)
+            .unwrap_err();
+        let Error::NoProgress {
+            t,
+            attempts,
+            advanced,
+            ..
+        } = err
+        else {
+            panic!("expected NoProgress, got {err}");
+        };
+        assert_eq!(attempts, Progress::WINDOW);
+        assert!(
+            advanced < 1.1e-9 && t < 1.1e-9,
+            "t {t}, advanced {advanced}"
+        );
+        assert!(err.to_string().contains("the step size collapsed"), "{err}");
+    }
+
+    #[test]
+    fn short_steps_that_make_progress_are_not_a_collapse() {
+        // 20 000 breakpoints 1e-6 s apart, then free steps: 10 000 steps advance 1e-2 s
+        let p = DenseBreakpoints::new(1e-6, 20_000);
+        let out = dopri5(StepSettings::default())
+            .integrate(&p, 0.0, &[0.0], 1.0, &mut NoObserver)
+            .unwrap();
+        assert!(out.stats.steps > 20_000);
+        assert!((out.y[0] - 1.0).abs() < 1e-9);
     }
 }

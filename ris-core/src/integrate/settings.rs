@@ -4,6 +4,11 @@
 
 use super::Tolerances;
 
+/// Steps every run may take whatever its span ([`StepSettings::step_budget`]).
+pub const BUDGET_FLOOR: f64 = 100_000.0;
+/// Steps per simulated second in the default budget ([`StepSettings::step_budget`]).
+pub const BUDGET_PER_SECOND: f64 = 100_000.0;
+
 /// Settings common to every method, with documented defaults.
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
@@ -14,8 +19,9 @@ pub struct StepSettings {
     pub h_init: Option<f64>,
     /// Largest step (default: unbounded).
     pub h_max: f64,
-    /// Step budget, accepted and rejected steps together (default 10 000 000).
-    pub max_steps: usize,
+    /// Step budget, accepted and rejected steps together; `None` (default) scales it with
+    /// the span integrated ([`StepSettings::step_budget`]).
+    pub max_steps: Option<usize>,
     /// Fixed steps of this size with no error control, for convergence studies (default
     /// `None`).
     pub fixed_step: Option<f64>,
@@ -38,7 +44,7 @@ impl StepSettings {
             tol,
             h_init: None,
             h_max: f64::INFINITY,
-            max_steps: 10_000_000,
+            max_steps: None,
             fixed_step: None,
             kinks: true,
             safety: 0.9,
@@ -63,10 +69,36 @@ impl StepSettings {
         self
     }
 
-    /// With this step budget.
-    pub fn with_max_steps(mut self, max_steps: usize) -> Self {
+    /// With this step budget (`None`: scaled with the span, [`StepSettings::step_budget`]).
+    pub fn with_max_steps(mut self, max_steps: Option<usize>) -> Self {
         self.max_steps = max_steps;
         self
+    }
+
+    /// The step budget for integrating over `span` seconds through `breakpoints` times
+    /// where steps must end (a record's samples): the one set, or by default
+    ///
+    /// budget = 100 000 + 100 000 · span + 2 · breakpoints + 2 · span / h_min,
+    ///
+    /// where h_min is the fixed step or the largest step when either is set (the last term
+    /// is absent otherwise). A run at tight tolerance takes a few thousand steps per
+    /// simulated second beyond those its breakpoints force, so the default never stops a
+    /// sound run, and a run whose steps have collapsed fails within seconds instead of
+    /// grinding through millions of steps.
+    pub fn step_budget(&self, span: f64, breakpoints: usize) -> usize {
+        if let Some(n) = self.max_steps {
+            return n;
+        }
+        let span = span.max(0.0);
+        let h_min = self.fixed_step.unwrap_or(f64::INFINITY).min(self.h_max);
+        let forced = if h_min.is_finite() && h_min > 0.0 {
+            2.0 * span / h_min
+        } else {
+            0.0
+        };
+        let budget = BUDGET_FLOOR + BUDGET_PER_SECOND * span + 2.0 * breakpoints as f64 + forced;
+        // saturating: an absurd span or step is caught by the driver's other checks
+        budget.min(usize::MAX as f64 / 2.0) as usize
     }
 
     /// With fixed steps of this size (`None`: error control).

@@ -221,10 +221,11 @@ fn auto_switches_to_implicit_on_a_stiff_problem_and_matches_the_reference() {
         .fold(0.0, f64::max);
     assert!(e < 1e-4, "relative error {e:e}, {:?}", out.stats);
     assert!(out.stats.method_switches >= 1, "{:?}", out.stats);
-    // explicit alone needs far more work on this problem
-    let mut d = Dopri5::new(Dopri5Settings::new(StepSettings::new(Tolerances::new(
-        1e-6, 1e-6,
-    ))));
+    // explicit alone needs far more work on this problem: more than the default budget's
+    // 300 000 steps for 2 s, so it gets a budget of its own
+    let mut d = Dopri5::new(Dopri5Settings::new(
+        StepSettings::new(Tolerances::new(1e-6, 1e-6)).with_max_steps(Some(10_000_000)),
+    ));
     let ex = d
         .integrate(&VanDerPol, 0.0, &[2.0, 0.0], 2.0, &mut NoObserver)
         .unwrap();

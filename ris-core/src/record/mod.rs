@@ -80,14 +80,23 @@ impl Record {
                 "a record needs at least two samples",
             ));
         }
+        let finite = |(t, a): (&f64, &[f64; 2])| t.is_finite() && a.iter().all(|v| v.is_finite());
+        if let Some(k) = time.iter().zip(&accel).position(|s| !finite(s)) {
+            return Err(Error::invalid(
+                name,
+                format!(
+                    "sample {} is not finite ({}, {:?})",
+                    k + 1,
+                    time[k],
+                    accel[k]
+                ),
+            ));
+        }
         if let Some(k) = time.windows(2).position(|w| !(w[1] > w[0])) {
             return Err(Error::invalid(
                 name,
                 format!("time must increase strictly (sample {})", k + 2),
             ));
-        }
-        if !time.iter().all(|t| t.is_finite()) || !accel.iter().flatten().all(|a| a.is_finite()) {
-            return Err(Error::invalid(name, "non-finite sample"));
         }
         // the array starts at rest at t = 0: a record that begins earlier (pre-event
         // samples at negative times) is shifted to begin there, and says so
@@ -100,6 +109,9 @@ impl Record {
                 "{name}: times begin at {t0} s; shifted by {} s so that the record begins at t = 0",
                 -t0
             ));
+        }
+        if let Some(w) = implausible_peak(name, &time, &accel) {
+            warnings.push(w);
         }
         let dt = (time[time.len() - 1] - time[0]) / (time.len() - 1) as f64;
         let uniform = time
@@ -179,6 +191,28 @@ impl Record {
             .map(|(a, t)| (a[0].hypot(a[1]), *t))
             .fold((0.0, 0.0), |m, x| if x.0 > m.0 { x } else { m })
     }
+}
+
+/// The largest floor acceleration a record is taken at face value with (20 g): stronger
+/// shaking than any floor sees usually means the values are in other units (cm/s², mm/s²).
+pub const PLAUSIBLE_PEAK_G: f64 = 20.0;
+
+/// A warning naming the peak when a record's |ü_g| exceeds [`PLAUSIBLE_PEAK_G`].
+fn implausible_peak(name: &str, time: &[f64], accel: &[[f64; 2]]) -> Option<String> {
+    let (peak, k) = accel
+        .iter()
+        .map(|a| a[0].hypot(a[1]))
+        .enumerate()
+        .fold((0.0, 0), |m, (k, a)| if a > m.0 { (a, k) } else { m });
+    let g = peak / crate::system::G;
+    (g > PLAUSIBLE_PEAK_G).then(|| {
+        format!(
+            "{name}: sample {} (t = {} s) has |ü_g| = {peak:.4e} m/s² = {g:.4e} g, beyond the \
+             {PLAUSIBLE_PEAK_G} g a floor sees; are the values in m/s²?",
+            k + 1,
+            time[k]
+        )
+    })
 }
 
 impl Signal for Record {
@@ -333,6 +367,47 @@ mod tests {
         }
         assert_eq!(r.sample(1.5), [0.0, 0.0]);
         assert_eq!(r.sample(-0.1), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn non_finite_samples_are_errors_naming_the_sample() {
+        let t = vec![0.0, 0.01, 0.02];
+        for bad in [f64::NAN, f64::INFINITY] {
+            let a = vec![[0.0, 0.0], [bad, 0.0], [0.0, 0.0]];
+            let e = Record::new("r.csv", t.clone(), a, false).unwrap_err();
+            assert!(
+                e.to_string().contains("r.csv: sample 2 is not finite"),
+                "{e}"
+            );
+            let e =
+                Record::new("r.csv", vec![0.0, bad, 0.02], vec![[0.0; 2]; 3], false).unwrap_err();
+            assert!(e.to_string().contains("sample 2 is not finite"), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_peak_beyond_twenty_g_is_a_warning_naming_it() {
+        let t = vec![0.0, 0.01, 0.02];
+        let r = Record::new(
+            "r.csv",
+            t.clone(),
+            vec![[0.0, 0.0], [1e9, 0.0], [0.0, 0.0]],
+            false,
+        )
+        .unwrap();
+        assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
+        let w = &r.warnings[0];
+        assert!(
+            w.starts_with("r.csv: sample 2 (t = 0.01 s) has |ü_g| = 1.0000e9 m/s² = 1.0194e8 g"),
+            "{w}"
+        );
+        // 19 g is a strong floor, not a mistake; 21 g in two components is
+        let a19 = 19.0 * crate::system::G;
+        let r = Record::new("r", t.clone(), vec![[a19, 0.0]; 3], false).unwrap();
+        assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+        let c = 21.0 * crate::system::G / 2f64.sqrt();
+        let r = Record::new("r", t, vec![[c, -c]; 3], true).unwrap();
+        assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
     }
 
     #[test]
