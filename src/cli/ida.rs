@@ -232,9 +232,30 @@ fn failed_runs(failed: usize, total: usize, what: &str, out: &Path) -> Result<()
 
 fn merge(m: MergeArgs) -> Result<()> {
     let done = merge_dirs(&m.dirs, &m.out).map_err(with_flags)?;
+    for t in &done.torn {
+        eprintln!(
+            "warning: {} ends mid-line (a shard cut short): its whole lines were merged",
+            t.display()
+        );
+    }
     out!(
         "{}",
-        json!({"out": m.out.display().to_string(), "shards": done.shards, "points": done.points, "failed": done.failed, "performance_rows": done.performance_rows, "summary_rows": done.summary_rows})
+        json!({"out": m.out.display().to_string(), "shards": done.shards, "points": done.points, "missing": done.missing.len(), "failed": done.failed, "performance_rows": done.performance_rows, "summary_rows": done.summary_rows})
     );
+    if !done.is_complete() {
+        const SHOWN: usize = 10;
+        let mut list = done.missing[..done.missing.len().min(SHOWN)].join("\n  ");
+        if done.missing.len() > SHOWN {
+            list += &format!("\n  ... and {} more", done.missing.len() - SHOWN);
+        }
+        bail!(
+            "{} of {} points are missing; {} holds the {} merged and the study file, so `ris ida --out {}` with the study's flags runs just the missing ones:\n  {list}",
+            done.missing.len(),
+            done.points + done.missing.len(),
+            m.out.display(),
+            done.points,
+            m.out.display()
+        );
+    }
     failed_runs(done.failed, done.points, "merged runs", &m.out)
 }

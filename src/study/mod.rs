@@ -24,6 +24,7 @@ pub mod result;
 pub mod run;
 pub mod runner;
 pub mod store;
+pub mod sync;
 
 pub use grid::{Grid, Point, Shard};
 pub use result::{ACCEL_LIMIT_G, PointResult, ResponseType, RunStatus, point_key, record_label};

@@ -405,20 +405,40 @@ pub struct Merged {
     pub performance_rows: usize,
     /// Rows of performance_summary.csv.
     pub summary_rows: usize,
+    /// The grid's points no shard holds (as "record N ex ey angle scale"); when any are,
+    /// `out` holds the merged results.csv and study.json but no performance tables or
+    /// figures, and `ris ida --out OUT` with the study's flags runs just these.
+    pub missing: Vec<String>,
+    /// Shards whose results.csv ended mid-line (its whole lines were merged).
+    pub torn: Vec<PathBuf>,
 }
 
-/// Combines the shard directories `dirs` of one study into `out` (results, performance
-/// tables, figures), checking that they belong to one study and hold every point of its
-/// grid exactly once.
+impl Merged {
+    /// Whether every point of the grid was merged.
+    pub fn is_complete(&self) -> bool {
+        self.missing.is_empty()
+    }
+}
+
+/// Combines the shard directories `dirs` of one study into `out`, checking that they
+/// belong to one study and hold no point twice with different values. With every point of
+/// the grid present it writes the results, performance tables and figures; with some
+/// missing (a shard not finished, or cut short mid-line) it writes the whole results it
+/// has and the study file, so that the study resumes there, and names what is missing.
 pub fn merge_dirs(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
     let Some(first_dir) = dirs.first() else {
         return Err(Error::invalid("dirs", "no shard directories to merge"));
     };
     let mut specs = Vec::new();
     let mut sets = Vec::new();
+    let mut torn = Vec::new();
     for d in dirs {
         specs.push(StudySpec::read(d)?);
-        sets.push(store::read(&d.join("results.csv"))?.0);
+        let (rows, cut) = store::read(&d.join("results.csv"))?;
+        sets.push(rows);
+        if cut {
+            torn.push(d.join("results.csv"));
+        }
     }
     let first = specs[0].clone();
     for (s, d) in specs.iter().zip(dirs) {
@@ -438,7 +458,7 @@ pub fn merge_dirs(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
         }
     }
     let merged = store::merge(sets)?;
-    check_complete(&first, &merged)?;
+    let missing = missing_points(&first, &merged)?;
     std::fs::create_dir_all(out).map_err(Error::io(out))?;
     StudySpec {
         shard: Shard::ALL,
@@ -451,36 +471,38 @@ pub fn merge_dirs(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
         text.push('\n');
     }
     write_atomic(&out.join("results.csv"), &text)?;
-    let (performance_rows, summary_rows) = write_outputs(out, &merged, &first.grid.scales, true)?;
+    let (performance_rows, summary_rows) = if missing.is_empty() {
+        write_outputs(out, &merged, &first.grid.scales, true)?
+    } else {
+        (0, 0)
+    };
     Ok(Merged {
         shards: dirs.len(),
         points: merged.len(),
         failed: merged.iter().filter(|r| !r.status.is_ok()).count(),
         performance_rows,
         summary_rows,
+        missing,
+        torn,
     })
 }
 
-/// Every point of `spec`'s grid exactly once in `merged`.
-fn check_complete(spec: &StudySpec, merged: &[PointResult]) -> Result<()> {
+/// The points of `spec`'s grid that `merged` lacks, described; an error if `merged` holds
+/// results that are not the grid's.
+fn missing_points(spec: &StudySpec, merged: &[PointResult]) -> Result<Vec<String>> {
     let all = spec.grid.points(spec.records.len());
     let have: HashSet<String> = merged.iter().map(PointResult::key).collect();
     let missing: Vec<String> = all
         .iter()
-        .map(|p| spec_key(spec, p))
-        .filter(|k| !have.contains(k))
-        .collect();
-    if let Some(example) = missing.first() {
-        return Err(Error::invalid(
-            "dirs",
+        .filter(|p| !have.contains(&spec_key(spec, p)))
+        .map(|p| {
             format!(
-                "{} of {} points are missing, e.g. {example}",
-                missing.len(),
-                all.len()
-            ),
-        ));
-    }
-    if merged.len() != all.len() {
+                "{} N = {} ex = {} m ey = {} m angle = {}° scale = {}",
+                spec.records[p.record], p.cabinets, p.ex_m, p.ey_m, p.angle_deg, p.scale
+            )
+        })
+        .collect();
+    if merged.len() + missing.len() != all.len() {
         return Err(Error::invalid(
             "dirs",
             format!(
@@ -490,5 +512,5 @@ fn check_complete(spec: &StudySpec, merged: &[PointResult]) -> Result<()> {
             ),
         ));
     }
-    Ok(())
+    Ok(missing)
 }

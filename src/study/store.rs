@@ -1,8 +1,10 @@
-//! `results.csv`: one line per finished point, appended (and flushed) as each finishes, so
-//! an interrupted study loses nothing that finished; a rerun reads what is there and skips
-//! it. A torn last line (the process killed mid-write) is dropped on reopening.
+//! `results.csv`: one line per finished point, appended as each finishes and on disk
+//! within a second (a batched sync), so an interrupted study loses nothing that finished,
+//! even to a crash of the machine; a rerun reads what is there and skips it. A torn last
+//! line (the process killed mid-write, a disk that filled) is dropped on reopening.
 
 use super::result::{PointResult, ResponseType, RunStatus};
+use super::sync::Syncer;
 use crate::error::{Error, Result};
 use std::collections::HashMap;
 use std::fs::{File, OpenOptions};
@@ -188,6 +190,7 @@ pub fn read(path: &Path) -> Result<(Vec<PointResult>, bool)> {
 pub struct ResultsFile {
     path: PathBuf,
     file: Mutex<File>,
+    syncer: Syncer,
     lock: DirLock,
 }
 
@@ -301,10 +304,12 @@ impl ResultsFile {
             Vec::new()
         };
         let file = OpenOptions::new().append(true).open(&path).map_err(io)?;
+        let syncer = Syncer::new(file.try_clone().map_err(io)?);
         Ok((
             Self {
                 path,
                 file: Mutex::new(file),
+                syncer,
                 lock,
             },
             existing,
@@ -316,16 +321,23 @@ impl ResultsFile {
         self.lock.unlocked.iter().cloned().collect()
     }
 
-    /// Appends one result (one write of the whole line, then a flush).
+    /// Appends one result: one write of the whole line, on disk within a second (a
+    /// batched sync, [`Syncer`]). An earlier sync's failure is returned here.
     pub fn append(&self, r: &PointResult) -> Result<()> {
         let line = format!("{}\n", format_row(r));
+        let io = |source| Error::Io {
+            path: self.path.clone(),
+            reason: source,
+        };
+        self.syncer.check().map_err(io)?;
         let mut f = self.file.lock().unwrap_or_else(|e| e.into_inner());
-        f.write_all(line.as_bytes())
-            .and_then(|_| f.flush())
-            .map_err(|source| Error::Io {
-                path: self.path.clone(),
-                reason: source,
-            })
+        f.write_all(line.as_bytes()).map_err(io)?;
+        if self.syncer.is_running() {
+            self.syncer.written();
+        } else {
+            f.sync_data().map_err(io)?;
+        }
+        Ok(())
     }
 }
 
