@@ -1,15 +1,18 @@
-// A user crate generates a model for an N that ris-core does not ship (N = 3) and uses it
-// through the `Model` trait and the inherent fixed-size methods.
+//! A user crate generates a model for an N that ris-core does not ship (N = 3) with the
+//! re-exported `ris_model!`, and uses it through the `Model` trait and the inherent
+//! fixed-size methods: the generated code needs nothing of ris-core but its public
+//! `__private` contract, and agrees with the generic model.
 
-use ris_core::Model;
+use ris_core::{GenericModel, Model};
 
-ris_macros::ris_model! {
+ris_core::ris_model! {
     /// A three-cabinet array, generated in the user's crate.
     pub struct Array3;
     cabinets = 3;
 }
 
-fn main() {
+#[test]
+fn a_model_generated_outside_ris_core_compiles_and_runs() {
     let sys = ris_core::System::with_cabinets(3);
     let model = Array3::new(&sys).expect("the paper's system with N = 3");
     assert_eq!(Array3::CABINETS, 3);
@@ -44,4 +47,25 @@ fn main() {
 
     // a system with the wrong N is refused
     assert!(Array3::new(&ris_core::System::with_cabinets(2)).is_err());
+}
+
+#[test]
+fn the_user_crates_model_agrees_with_the_generic_one() {
+    let mut sys = ris_core::System::with_cabinets(3);
+    sys.ey_m = 0.2;
+    let model = Array3::new(&sys).unwrap();
+    let generic = GenericModel::new(&sys).unwrap();
+    // a state with every ball displaced and moving, the platform rotated
+    let x: Vec<f64> = (0..Array3::N_STATES)
+        .map(|k| 0.01 * ((k as f64 * 0.7).sin() + 0.3))
+        .collect();
+    let (mut a, mut b) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+    model.rhs(&x, [0.8, -0.3], &mut a);
+    generic.rhs(&x, [0.8, -0.3], &mut b);
+    for (k, (u, v)) in a.iter().zip(&b).enumerate() {
+        assert!(
+            (u - v).abs() <= 1e-12 * (1.0 + v.abs()),
+            "state {k}: {u} vs {v}"
+        );
+    }
 }
