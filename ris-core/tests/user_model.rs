@@ -11,6 +11,9 @@ ris_core::ris_model! {
     cabinets = 3;
 }
 
+// the paper's balls: no rolling inertia unless asked for
+const _: () = assert!(!Array3::BALL_INERTIA);
+
 #[test]
 fn a_model_generated_outside_ris_core_compiles_and_runs() {
     let sys = ris_core::System::with_cabinets(3);
@@ -18,7 +21,6 @@ fn a_model_generated_outside_ris_core_compiles_and_runs() {
     assert_eq!(Array3::CABINETS, 3);
     assert_eq!(Array3::N_STATES, 6 + 4 * (3 + 1));
     assert_eq!(model.n_states(), Array3::N_STATES);
-    assert!(!Array3::BALL_INERTIA);
     assert!(!Array3::JACOBIAN_SPARSITY.is_empty());
     assert!(Array3::PARAMETERS.contains(&"m"));
 
