@@ -1,4 +1,4 @@
-//! Faults in the middle of a study: the main job killed with SIGKILL at 20 random moments
+//! Faults in the middle of a study: the main job's grid killed with SIGKILL at 20 random moments
 //! and resumed each time ends with exactly the uninterrupted study's results; a disk that fills
 //! and a directory that turns read-only make it fail with a clear error, and it resumes
 //! once they are back; `ris ida merge` of shards, one cut short mid-line, merges what is
@@ -125,9 +125,18 @@ impl Delays {
 
 #[test]
 fn a_study_killed_at_twenty_random_moments_ends_with_the_uninterrupted_results() {
-    // the main job without its figures: 640 runs, seconds of work on two threads
+    // the main job without its figures and with a third angle: 960 runs, several seconds of
+    // work on two threads, far more than 20 kills at most 200 ms apart leave time for
     let main_job = |dir: &Path| {
-        let mut a = vec!["ida", "--no-plots", "--threads", "2", "--out"];
+        let mut a = vec![
+            "ida",
+            "--angles",
+            "0,45,90",
+            "--no-plots",
+            "--threads",
+            "2",
+            "--out",
+        ];
         a.push(dir.to_str().unwrap());
         a.into_iter().map(String::from).collect::<Vec<_>>()
     };
@@ -164,8 +173,8 @@ fn a_study_killed_at_twenty_random_moments_ends_with_the_uninterrupted_results()
         kills, 20,
         "the study finished after {kills} kills ({moments:?} ms)"
     );
-    assert!(before > 0 && before < 640, "{before} rows after 20 kills");
-    eprintln!("20 kills at {moments:?} ms: {before} of 640 runs on disk before the last rerun");
+    assert!(before > 0 && before < 960, "{before} rows after 20 kills");
+    eprintln!("20 kills at {moments:?} ms: {before} of 960 runs on disk before the last rerun");
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let o = run(&args);
     assert!(o.status.success(), "{}", stderr(&o));
