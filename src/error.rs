@@ -56,6 +56,13 @@ pub enum Error {
         /// What differs.
         what: String,
     },
+    /// The study was stopped through [`crate::study::Study::cancel`]; the runs that
+    /// finished are stored, and a rerun resumes from them.
+    #[error("the study was stopped; its finished runs are in {}", dir.join("results.csv").display())]
+    Cancelled {
+        /// The study directory.
+        dir: PathBuf,
+    },
     /// A figure could not be drawn.
     #[error("{}: cannot draw the figure: {message}", path.display())]
     Plot {

@@ -3,7 +3,8 @@
 //! The study library of ris, built on the physics crate [`ris_core`]: the paper's
 //! incremental dynamic analysis ([`study`]: grid, store, performance tables, the parallel
 //! runner and its identity, the level of a synthetic floor motion) and the SVG figures
-//! ([`plot`]). The `ris` command line is a thin layer over it.
+//! ([`plot`]), the report of one run ([`report`]) and what a calibration shares
+//! around its fit ([`calibration`]). The `ris` command line is a thin layer over it.
 //!
 //! ```no_run
 //! use ris::study::{Grid, Study};
@@ -16,8 +17,10 @@
 //! # Ok::<(), ris::Error>(())
 //! ```
 
+pub mod calibration;
 pub mod error;
 pub mod plot;
+pub mod report;
 pub mod study;
 
 pub use error::{Error, Result};

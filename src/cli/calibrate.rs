@@ -2,13 +2,13 @@
 
 use super::args::BaseSystemArgs;
 use anyhow::{Context, Result};
+use ris::calibration::{record_system, report_json};
 use ris_calibrate::params::{apply_bounds, parse_fit};
 use ris_calibrate::{
     Channel, FitSettings, FreeResponseRecord, JacobianSource, Problem, StartFrom, fit,
 };
 use ris_core::integrate::Tolerances;
 use ris_core::record::Interpolation;
-use serde_json::json;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -191,10 +191,7 @@ fn run_inner(a: Args) -> Result<()> {
                 base.cabinets
             );
         }
-        let mut sys = base.clone();
-        sys.cabinets = rec.cabinets.or(a.cabinets).unwrap_or(sys.cabinets);
-        sys.ey_m = rec.ey_m.or(a.ey).unwrap_or(sys.ey_m);
-        sys.ex_m = rec.ex_m.unwrap_or(sys.ex_m);
+        let sys = record_system(&base, &rec, a.cabinets, a.ey);
         sys.validate()
             .with_context(|| format!("system for {}", path.display()))?;
         let mut problem = Problem::new(rec, sys, window, &given)?;
@@ -256,25 +253,11 @@ fn run_inner(a: Args) -> Result<()> {
         }
         ris::plot::fit_figure(path, &panels)?;
     }
-    let mut out = serde_json::to_value(&report)?;
-    out["wall_s"] = json!(start.elapsed().as_secs_f64());
-    out["records"] = json!(
-        a.records
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect::<Vec<_>>()
-    );
-    out["systems"] = json!(
-        problems
-            .iter()
-            .map(|p| json!({"cabinets": p.system.cabinets, "ex_m": p.system.ex_m, "ey_m": p.system.ey_m}))
-            .collect::<Vec<_>>()
-    );
-    out["input"] = json!(
-        problems
-            .iter()
-            .map(|p| p.record.input_source.clone())
-            .collect::<Vec<_>>()
+    let out = report_json(
+        &report,
+        &problems,
+        &a.records,
+        start.elapsed().as_secs_f64(),
     );
     out!("{out}");
     Ok(())

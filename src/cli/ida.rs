@@ -182,7 +182,7 @@ fn study(a: RunArgs) -> Result<()> {
             "points_resumed": done.points_resumed,
             "failed": done.failed,
             "wall_s": done.wall_s,
-            "ms_per_point": if done.points_run == 0 { 0.0 } else { 1e3 * done.wall_s / done.points_run as f64 },
+            "ms_per_point": done.ms_per_point(),
             "threads": done.threads,
             "records": labels,
             "method": a.method.full_name(),

@@ -3,12 +3,12 @@
 use super::args::{SystemArgs, parse_vector};
 use super::output::AtomicFile;
 use anyhow::{Context, Result, bail};
+use ris::report::{FREE_RESPONSE_DURATION_S, SimReport};
 use ris_core::integrate::NoObserver;
 use ris_core::model::{AnyModel, ModelChoice};
 use ris_core::record::{Excitation, Record, Signal, TablePulse};
 use ris_core::response::HistoryWriter;
 use ris_core::{Method, Model, SimOptions, simulate};
-use serde_json::json;
 use std::path::PathBuf;
 
 /// Integrate an array through a floor motion (or the free-response pulse) and print the
@@ -131,7 +131,7 @@ pub fn run(a: Args) -> Result<()> {
         None => {
             let pulse = TablePulse::default();
             let name = pulse.name().to_string();
-            let duration = a.duration.unwrap_or(20.0);
+            let duration = a.duration.unwrap_or(FREE_RESPONSE_DURATION_S);
             let ground = Excitation::new(pulse, a.scale, a.angle);
             Run {
                 a: &a,
@@ -201,48 +201,8 @@ impl<S: Signal> Run<'_, S> {
             }
             None => simulate(model, &ground, &opts, &mut NoObserver)?,
         };
-        let g = model.geometry();
-        let p = &result.peaks;
-        let out = json!({
-            "model": model.name(),
-            "method": result.method.full_name(),
-            "cabinets": g.cabinets,
-            "ex_m": g.e[0],
-            "ey_m": g.e[1],
-            "record": record,
-            "angle_deg": a.angle,
-            "scale": a.scale,
-            "duration_s": result.t_end,
-            "a_max_g": p.a_max_g(),
-            "a_max_time_s": p.a_max_time_s,
-            "a_max_cabinet": p.a_max_cabinet,
-            "d_max_m": p.d_max_m,
-            "d_max_time_s": p.d_max_time_s,
-            "d_max_bearing": p.d_max_bearing,
-            "theta_max_rad": p.theta_max_rad,
-            "theta_max_time_s": p.theta_max_time_s,
-            "theta_o_rad": g.theta_o,
-            "impact": p.impact(),
-            "impact_limit_m": p.impact_limit_m,
-            "first_impact_time_s": p.first_impact_time_s,
-            "steps": result.stats.steps,
-            "rejected": result.stats.rejected,
-            "rhs_evals": result.stats.rhs_evals,
-            "jac_evals": result.stats.jac_evals,
-            "factorisations": result.stats.factorisations,
-            "kink_events": result.stats.kink_events,
-            "method_switches": result.stats.method_switches,
-            "kinks": a.kinks.on(),
-            "rtol": a.tol.rtol,
-            "atol": a.tol.atol,
-            "peak_sampling": format!(
-                "{} at every step end and every {} s",
-                a.peaks.source(),
-                a.peak_dt
-            ),
-            "wall_s": result.wall_s,
-            "warnings": warnings,
-        });
+        let out =
+            SimReport::new(model, &result, &opts, record, a.angle, a.scale, warnings).to_json();
         out!("{out}");
         Ok(())
     }

@@ -16,6 +16,8 @@ use ris_core::{SimOptions, System};
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// What a study directory holds, so that a rerun continues the same study and shards merge.
@@ -131,6 +133,10 @@ pub struct Study {
     pub threads: Option<usize>,
     /// Whether to draw the figures at the end (default true).
     pub plots: bool,
+    /// Set from outside (another thread, a signal handler) to stop the study: no run
+    /// starts after it is set, the runs under way finish and are stored, and
+    /// [`Study::run`] returns [`Error::Cancelled`] (default `None`: runs to the end).
+    pub cancel: Option<Arc<AtomicBool>>,
 }
 
 /// What a finished [`Study::run`] did.
@@ -157,6 +163,17 @@ pub struct StudyRun {
     pub warnings: Vec<String>,
 }
 
+impl StudyRun {
+    /// The wall time per run (ms; 0 when nothing ran), as `ris ida` reports it.
+    pub fn ms_per_point(&self) -> f64 {
+        if self.points_run == 0 {
+            0.0
+        } else {
+            1e3 * self.wall_s / self.points_run as f64
+        }
+    }
+}
+
 impl Study {
     /// A study of `grid` over `records` around `system`, with default options.
     pub fn new(grid: Grid, records: Vec<Record>, system: System) -> Self {
@@ -169,6 +186,7 @@ impl Study {
             shard: Shard::ALL,
             threads: None,
             plots: true,
+            cancel: None,
         }
     }
 
@@ -270,6 +288,11 @@ impl Study {
         let failures = std::sync::atomic::AtomicUsize::new(0);
         pool.install(|| {
             todo.par_iter().try_for_each(|p| -> Result<()> {
+                if self.cancelled() {
+                    return Err(Error::Cancelled {
+                        dir: dir.to_path_buf(),
+                    });
+                }
                 let rec = &self.records[p.record];
                 let mut o = self.options.clone();
                 o.duration = rec.duration();
@@ -282,7 +305,7 @@ impl Study {
                     &o,
                 )?;
                 if !r.status.is_ok() {
-                    failures.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    failures.fetch_add(1, Ordering::Relaxed);
                 }
                 file.append(&r)?;
                 progress(Progress::Finished(&r));
@@ -311,6 +334,13 @@ impl Study {
             summary_rows,
             warnings,
         })
+    }
+
+    /// Whether [`Study::cancel`] has been set.
+    fn cancelled(&self) -> bool {
+        self.cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
     }
 
     /// What can be checked before the directory is touched: the grid, the shard, the
@@ -513,4 +543,72 @@ fn missing_points(spec: &StudySpec, merged: &[PointResult]) -> Result<Vec<String
         ));
     }
     Ok(missing)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ris_core::record::builtin;
+
+    /// A four-run study on the built-in record, one thread, no figures.
+    fn small_study() -> Study {
+        let grid = Grid {
+            cabinets: vec![1],
+            ex_m: vec![0.0],
+            ey_m: vec![0.0],
+            angles_deg: vec![0.0],
+            scales: vec![0.2, 0.4, 0.6, 0.8],
+        };
+        let mut s = Study::new(grid, vec![builtin::surrogate()], System::default());
+        s.threads = Some(1);
+        s.plots = false;
+        s
+    }
+
+    fn tmp(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("ris-cancel-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    fn stored(dir: &Path) -> usize {
+        store::read(&dir.join("results.csv")).unwrap().0.len()
+    }
+
+    #[test]
+    fn a_cancelled_study_stops_keeps_its_finished_runs_and_resumes() {
+        let dir = tmp("mid");
+        let flag = Arc::new(AtomicBool::new(false));
+        let mut study = small_study();
+        study.cancel = Some(flag.clone());
+        // stop after the first run: one thread, so no other run is under way
+        let err = study
+            .run(&dir, &|p| {
+                if let Progress::Finished(_) = p {
+                    flag.store(true, Ordering::Relaxed);
+                }
+            })
+            .unwrap_err();
+        assert!(matches!(err, Error::Cancelled { .. }), "{err}");
+        assert!(err.to_string().contains("results.csv"), "{err}");
+        assert_eq!(stored(&dir), 1);
+        flag.store(false, Ordering::Relaxed);
+        let done = study.run(&dir, &|_| {}).unwrap();
+        assert_eq!((done.points_resumed, done.points_run), (1, 3));
+        assert_eq!(stored(&dir), 4);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_study_cancelled_before_it_starts_runs_nothing() {
+        let dir = tmp("before");
+        let mut study = small_study();
+        study.cancel = Some(Arc::new(AtomicBool::new(true)));
+        assert!(matches!(
+            study.run(&dir, &|_| {}),
+            Err(Error::Cancelled { .. })
+        ));
+        assert_eq!(stored(&dir), 0);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
