@@ -11,10 +11,15 @@ import argparse
 import json
 import pathlib
 import subprocess
+import sys
 import tempfile
 import time
 
-import ris
+# this script's folder holds the package's source (python/ris, without its native
+# module): import the installed package instead
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path = [p for p in sys.path if pathlib.Path(p or ".").resolve() != HERE]
+import ris  # noqa: E402
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
