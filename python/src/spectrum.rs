@@ -7,9 +7,12 @@ use pyo3::prelude::*;
 use ris_core::spectrum::response_spectrum;
 use ris_core::system::G;
 
+/// Periods and spectral accelerations.
+type Arrays<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// Checks the damping ratio and periods as `ris spectrum` does.
 fn check(damping: f64, periods: &[f64]) -> Result<()> {
-    if !(damping >= 0.0 && damping < 1.0) {
+    if !(0.0..1.0).contains(&damping) {
         return Err(value(format!("damping must be in [0, 1), got {damping}")));
     }
     if periods.is_empty() || !periods.iter().all(|p| *p > 0.0 && p.is_finite()) {
@@ -29,7 +32,7 @@ pub fn spectrum<'py>(
     record: PyRef<'py, PyRecord>,
     damping: f64,
     periods: PyArrayLike1<'py, f64, AllowTypeChange>,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<Arrays<'py>> {
     let periods = periods.as_array().to_vec();
     check(damping, &periods)?;
     let rec = record.sampled("spectrum")?.clone();
