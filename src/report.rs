@@ -35,13 +35,13 @@ pub struct SimReport {
     pub a_max_g: f64,
     /// When it occurred (s).
     pub a_max_time_s: f64,
-    /// Which cabinet (0-based).
+    /// Which cabinet (1-based).
     pub a_max_cabinet: usize,
     /// Peak bearing displacement (m).
     pub d_max_m: f64,
     /// When it occurred (s).
     pub d_max_time_s: f64,
-    /// Which bearing (0-based).
+    /// Which bearing (1-based).
     pub d_max_bearing: usize,
     /// Peak rotation (rad).
     pub theta_max_rad: f64,
