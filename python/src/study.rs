@@ -100,19 +100,7 @@ fn worker_join(rx: &Results) -> Option<Result<String>> {
 
 /// The summary `ris ida` prints, as JSON text.
 fn summary(done: &ris::study::StudyRun) -> String {
-    serde_json::json!({
-        "points_in_shard": done.points_in_shard,
-        "points_run": done.points_run,
-        "points_resumed": done.points_resumed,
-        "failed": done.failed,
-        "wall_s": done.wall_s,
-        "ms_per_point": done.ms_per_point(),
-        "threads": done.threads,
-        "performance_rows": done.performance_rows,
-        "summary_rows": done.summary_rows,
-        "warnings": done.warnings,
-    })
-    .to_string()
+    serde_json::Value::Object(done.summary()).to_string()
 }
 
 /// The study's records, each a sampled one.

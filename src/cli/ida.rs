@@ -173,24 +173,11 @@ fn study(a: RunArgs) -> Result<()> {
         eprintln!("warning: {w}");
     }
     let labels: Vec<String> = study.records.iter().map(record_label).collect();
-    out!(
-        "{}",
-        json!({
-            "out": out.display().to_string(),
-            "points_in_shard": done.points_in_shard,
-            "points_run": done.points_run,
-            "points_resumed": done.points_resumed,
-            "failed": done.failed,
-            "wall_s": done.wall_s,
-            "ms_per_point": done.ms_per_point(),
-            "threads": done.threads,
-            "records": labels,
-            "method": a.method.full_name(),
-            "performance_rows": done.performance_rows,
-            "summary_rows": done.summary_rows,
-            "warnings": done.warnings,
-        })
-    );
+    let mut summary = done.summary();
+    summary.insert("out".into(), out.display().to_string().into());
+    summary.insert("records".into(), labels.into());
+    summary.insert("method".into(), a.method.full_name().into());
+    out!("{}", serde_json::Value::Object(summary));
     failed_runs(done.failed, done.points_run, "runs", &out)
 }
 

@@ -169,6 +169,17 @@ pub struct StudyRun {
 }
 
 impl StudyRun {
+    /// Its fields and [`StudyRun::ms_per_point`], as the JSON object `ris ida` prints
+    /// (which adds the directory, the records and the method).
+    pub fn summary(&self) -> serde_json::Map<String, serde_json::Value> {
+        let mut m = match serde_json::to_value(self) {
+            Ok(serde_json::Value::Object(m)) => m,
+            _ => serde_json::Map::new(),
+        };
+        m.insert("ms_per_point".into(), self.ms_per_point().into());
+        m
+    }
+
     /// The wall time per run (ms; 0 when nothing ran), as `ris ida` reports it.
     pub fn ms_per_point(&self) -> f64 {
         if self.points_run == 0 {
