@@ -71,6 +71,8 @@ pub struct SimReport {
     pub method_switches: usize,
     /// Whether kinks were located.
     pub kinks: bool,
+    /// The error estimate within which a step across a kink was kept whole.
+    pub kink_redo_error: f64,
     /// Relative tolerance.
     pub rtol: f64,
     /// Absolute tolerance (one for every state; null when given per state).
@@ -128,6 +130,7 @@ impl SimReport {
             kink_events: s.kink_events,
             method_switches: s.method_switches,
             kinks: opts.step.kinks,
+            kink_redo_error: opts.step.kink_redo_error,
             rtol: opts.step.tol.rtol,
             atol: match opts.step.tol.atol {
                 Atol::Scalar(a) => Some(a),

@@ -284,5 +284,5 @@ fn an_absurd_floor_motion_stops_at_once_saying_where() {
 fn a_run_past_its_step_budget_fails_naming_it() {
     let (ok, _, err) = ris(&["simulate", "--free-response", "--max-steps", "100"]);
     assert!(!ok);
-    assert!(err.contains("more than 100 steps before t = 0."), "{err}");
+    assert!(err.contains("more than 100 steps before t = "), "{err}");
 }

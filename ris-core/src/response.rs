@@ -4,7 +4,7 @@
 
 pub use crate::energy::{Energy, energy};
 use crate::geometry::Geometry;
-use crate::integrate::{DenseOutput, Observer};
+use crate::integrate::{Bernstein, DenseOutput, Observer};
 use crate::kinematics::Rotation;
 use crate::kinematics::max_bearing_displacement_sq_at;
 pub use crate::kinematics::{
@@ -12,7 +12,7 @@ pub use crate::kinematics::{
 };
 use crate::model::Model;
 use crate::record::GroundMotion;
-use crate::state::{BALLS, OMEGA, THETA, VX, VY};
+use crate::state::{BALLS, OMEGA, THETA, UX, UY, VX, VY};
 use crate::system::G;
 use std::io::Write;
 use std::ops::ControlFlow;
@@ -143,7 +143,13 @@ pub struct PeakTracker<'a, M: Model, Gm: GroundMotion> {
     next: f64,
     t0: f64,
     last_t: f64,
-    last_d: f64,
+    /// the largest |ξ_x|, |ξ_y| of the corner bearings and |s_j| of the output points
+    reach: Reach,
+    /// whether steps are bounded before they are sampled (off only to test that the
+    /// bounds change nothing)
+    use_bounds: bool,
+    /// (quantity, step) pairs the bounds spared sampling
+    skipped: usize,
     x: Vec<f64>,
     dx: Vec<f64>,
     buf: Vec<f64>,
@@ -169,7 +175,9 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
             next: 0.0,
             t0: 0.0,
             last_t: 0.0,
-            last_d: 0.0,
+            reach: Reach::of(g),
+            use_bounds: true,
+            skipped: 0,
             x: vec![0.0; n],
             dx: vec![0.0; n],
             buf: vec![0.0; n],
@@ -193,14 +201,34 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
         }
     }
 
-    fn sample(&mut self, t: f64, step: Option<&dyn DenseOutput>) {
+    /// Samples the quantities `live` says may beat their maxima at t (x holds the
+    /// interpolated state: the platform's, with dense sampling).
+    fn sample(&mut self, t: f64, step: Option<&dyn DenseOutput>, live: Live) {
+        if live[A] {
+            self.sample_acceleration(t, step);
+        }
+        if live[D] {
+            self.sample_displacement(t, step);
+        }
+        if live[TH] {
+            let p = &mut self.peaks;
+            let th = self.x[THETA].abs();
+            if th > p.theta_max_rad {
+                p.theta_max_rad = th;
+                p.theta_max_time_s = t;
+                self.new_max[TH] = Some(t);
+            }
+        }
+        self.count(t);
+    }
+
+    fn sample_acceleration(&mut self, t: f64, step: Option<&dyn DenseOutput>) {
         let g = self.model.geometry();
         let ag = self.ground.accel(t);
         match (self.sampling, step) {
             (PeakSampling::Dense, Some(s)) => s.interpolate_derivative(t, &mut self.dx[..BALLS]),
             _ => self.model.rhs(&self.x, ag, &mut self.dx),
         }
-        // one sin_cos of θ serves the accelerations and the displacements
         let rot = Rotation::of_state(&self.x);
         cabinet_accelerations_at(g, &self.x, &self.dx, ag, &rot, &mut self.acc);
         let p = &mut self.peaks;
@@ -218,21 +246,21 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
             p.a_max_m_per_s2 = best.sqrt();
             p.a_max_time_s = t;
             p.a_max_cabinet = bj + 1;
-            self.new_max[0] = Some(t);
+            self.new_max[A] = Some(t);
         }
+    }
+
+    fn sample_displacement(&mut self, t: f64, step: Option<&dyn DenseOutput>) {
+        let g = self.model.geometry();
+        let rot = Rotation::of_state(&self.x);
         let (d2, i) = max_bearing_displacement_sq_at(g, &self.x, &rot);
         let d = d2.sqrt();
+        let p = &mut self.peaks;
         if d > p.d_max_m {
             p.d_max_m = d;
             p.d_max_time_s = t;
             p.d_max_bearing = i + 1;
-            self.new_max[1] = Some(t);
-        }
-        let th = self.x[THETA].abs();
-        if th > p.theta_max_rad {
-            p.theta_max_rad = th;
-            p.theta_max_time_s = t;
-            self.new_max[2] = Some(t);
+            self.new_max[D] = Some(t);
         }
         if p.first_impact_time_s.is_none() && d >= p.impact_limit_m {
             p.first_impact_time_s = Some(match step {
@@ -240,19 +268,33 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
                 None => t,
             });
         }
+    }
+
+    /// Counts a sample at t (taken, or covered by a step's bounds).
+    fn count(&mut self, t: f64) {
+        let p = &mut self.peaks;
         if p.samples > 0 {
             p.sample_interval_s = p.sample_interval_s.max(t - self.last_t);
         }
         p.samples += 1;
         self.last_t = t;
-        self.last_d = d;
     }
 }
 
 impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
-    /// (largest |a_j| and its cabinet, largest |p_i| and its bearing, |θ|) at t on the step.
-    fn quantities(&mut self, s: &dyn DenseOutput, t: f64) -> [(f64, usize); 3] {
+    /// Quantity `q` at t on the step: the largest |a_j| and its cabinet, the largest |p_i|
+    /// and its bearing, or |θ|. Only what `q` needs is interpolated.
+    fn quantity(&mut self, s: &dyn DenseOutput, t: f64, q: usize) -> (f64, usize) {
         let g = self.model.geometry();
+        if q != A {
+            s.interpolate(t, &mut self.x[..=THETA]);
+            if q == TH {
+                return (self.x[THETA].abs(), 0);
+            }
+            let rot = Rotation::of_state(&self.x);
+            let (d2, i) = max_bearing_displacement_sq_at(g, &self.x, &rot);
+            return (d2.sqrt(), i);
+        }
         let ag = self.ground.accel(t);
         match self.sampling {
             PeakSampling::Dense => {
@@ -272,18 +314,22 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
             .enumerate()
             .map(|(j, a)| (a[0] * a[0] + a[1] * a[1], j))
             .fold((f64::NEG_INFINITY, 0), |m, x| if x.0 > m.0 { x } else { m });
-        let (d2, i) = max_bearing_displacement_sq_at(g, &self.x, &rot);
-        [(a2.sqrt(), j), (d2.sqrt(), i), (self.x[THETA].abs(), 0)]
+        (a2.sqrt(), j)
     }
 
     /// Locates the maxima sampled in this step on the dense output (golden-section search
     /// over one sample interval each side, within the step), so that short spikes (an
     /// impact through a stiff lip lasts about a millisecond) are not under-read. A maximum
     /// sampled at the step's end is searched for again over the first sample interval of
-    /// the next step, where its peak may lie, unless that step samples a larger value.
-    fn refine(&mut self, s: &dyn DenseOutput) {
+    /// the next step, where its peak may lie, unless that step samples a larger value. A
+    /// quantity that cannot beat its maximum in the step (`live`) is not searched.
+    fn refine(&mut self, s: &dyn DenseOutput, live: Live) {
         for q in 0..3 {
-            if std::mem::take(&mut self.carried[q]) && self.new_max[q].is_none() {
+            let carried = std::mem::take(&mut self.carried[q]);
+            if !live[q] {
+                continue;
+            }
+            if carried && self.new_max[q].is_none() {
                 self.new_max[q] = Some(s.t_prev());
             }
             let Some(tc) = self.new_max[q].take() else {
@@ -297,57 +343,198 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
             if !(hi0 > lo0) {
                 continue;
             }
-            let phi = 0.5 * (5f64.sqrt() - 1.0);
-            let (mut lo, mut hi) = (lo0, hi0);
-            let mut x1 = hi - phi * (hi - lo);
-            let mut x2 = lo + phi * (hi - lo);
-            let mut f1 = self.quantities(s, x1)[q];
-            let mut f2 = self.quantities(s, x2)[q];
-            // 16 golden sections shrink the bracket to 5e-4 of a sample interval: the peak's
-            // value is then exact to ~1e-7 relative for a smooth maximum
-            for _ in 0..16 {
-                if f1.0 > f2.0 {
-                    hi = x2;
-                    x2 = x1;
-                    f2 = f1;
-                    x1 = hi - phi * (hi - lo);
-                    f1 = self.quantities(s, x1)[q];
-                } else {
-                    lo = x1;
-                    x1 = x2;
-                    f1 = f2;
-                    x2 = lo + phi * (hi - lo);
-                    f2 = self.quantities(s, x2)[q];
-                }
-            }
-            let (best, tb) = if f1.0 > f2.0 { (f1, x1) } else { (f2, x2) };
-            let p = &mut self.peaks;
-            match q {
-                0 if best.0 > p.a_max_m_per_s2 => {
-                    p.a_max_m_per_s2 = best.0;
-                    p.a_max_time_s = tb;
-                    p.a_max_cabinet = best.1 + 1;
-                }
-                1 if best.0 > p.d_max_m => {
-                    p.d_max_m = best.0;
-                    p.d_max_time_s = tb;
-                    p.d_max_bearing = best.1 + 1;
-                    // a grazing impact that only the refinement sees: locate it too
-                    if p.first_impact_time_s.is_none() && best.0 >= p.impact_limit_m {
-                        let limit = p.impact_limit_m;
-                        let g = self.model.geometry();
-                        let ti = locate_crossing(g, s, lo0, tb, limit, &mut self.buf);
-                        self.peaks.first_impact_time_s = Some(ti);
-                    }
-                }
-                2 if best.0 > p.theta_max_rad => {
-                    p.theta_max_rad = best.0;
-                    p.theta_max_time_s = tb;
-                }
-                _ => {}
-            }
+            let (best, tb) = self.brent_maximum(s, q, (lo0, hi0), tc);
+            self.improve(s, q, best, tb, lo0);
         }
     }
+
+    /// The largest value of quantity `q` on [lo, hi] near `tc`, and where: Brent's method
+    /// (parabolic steps, golden sections where a parabola does not help), to 1e-4 of the
+    /// bracket. A smooth maximum's value is then exact to rounding; a kinked one (the
+    /// largest of several bearings' or cabinets' values) to the bracket's tolerance.
+    fn brent_maximum(
+        &mut self,
+        s: &dyn DenseOutput,
+        q: usize,
+        (mut lo, mut hi): (f64, f64),
+        tc: f64,
+    ) -> ((f64, usize), f64) {
+        const GOLDEN: f64 = 0.381_966_011_250_105_1;
+        let tol = 1e-4 * (hi - lo);
+        let mut x = tc.clamp(lo, hi);
+        let mut fx = self.quantity(s, x, q);
+        let (mut w, mut v, mut fw, mut fv) = (x, x, fx.0, fx.0);
+        let (mut d, mut e) = (0.0f64, 0.0f64);
+        for _ in 0..40 {
+            let xm = 0.5 * (lo + hi);
+            if (x - xm).abs() <= 2.0 * tol - 0.5 * (hi - lo) {
+                break;
+            }
+            let mut golden = true;
+            if e.abs() > tol {
+                // the parabola through (x, w, v), on −f
+                let r = (x - w) * (fv - fx.0);
+                let mut qq = (x - v) * (fw - fx.0);
+                let mut p = (x - v) * qq - (x - w) * r;
+                qq = 2.0 * (qq - r);
+                if qq > 0.0 {
+                    p = -p;
+                }
+                qq = qq.abs();
+                if p.abs() < (0.5 * qq * e).abs() && p > qq * (lo - x) && p < qq * (hi - x) {
+                    e = d;
+                    d = p / qq;
+                    let u = x + d;
+                    if u - lo < 2.0 * tol || hi - u < 2.0 * tol {
+                        d = tol.copysign(xm - x);
+                    }
+                    golden = false;
+                }
+            }
+            if golden {
+                e = if x >= xm { lo - x } else { hi - x };
+                d = GOLDEN * e;
+            }
+            let u = if d.abs() >= tol {
+                x + d
+            } else {
+                x + tol.copysign(d)
+            };
+            let fu = self.quantity(s, u, q);
+            if fu.0 >= fx.0 {
+                if u >= x {
+                    lo = x
+                } else {
+                    hi = x
+                }
+                (v, fv, w, fw) = (w, fw, x, fx.0);
+                (x, fx) = (u, fu);
+            } else {
+                if u < x {
+                    lo = u
+                } else {
+                    hi = u
+                }
+                if fu.0 >= fw || w == x {
+                    (v, fv, w, fw) = (w, fw, u, fu.0);
+                } else if fu.0 >= fv || v == x || v == w {
+                    (v, fv) = (u, fu.0);
+                }
+            }
+        }
+        (fx, x)
+    }
+
+    /// Takes a refined value of quantity `q` found at `tb` if it beats the maximum.
+    fn improve(&mut self, s: &dyn DenseOutput, q: usize, best: (f64, usize), tb: f64, lo0: f64) {
+        let p = &mut self.peaks;
+        match q {
+            A if best.0 > p.a_max_m_per_s2 => {
+                p.a_max_m_per_s2 = best.0;
+                p.a_max_time_s = tb;
+                p.a_max_cabinet = best.1 + 1;
+            }
+            D if best.0 > p.d_max_m => {
+                p.d_max_m = best.0;
+                p.d_max_time_s = tb;
+                p.d_max_bearing = best.1 + 1;
+                // a grazing impact that only the refinement sees: locate it too
+                if p.first_impact_time_s.is_none() && best.0 >= p.impact_limit_m {
+                    let limit = p.impact_limit_m;
+                    let g = self.model.geometry();
+                    let ti = locate_crossing(g, s, lo0, tb, limit, &mut self.buf);
+                    self.peaks.first_impact_time_s = Some(ti);
+                }
+            }
+            TH if best.0 > p.theta_max_rad => {
+                p.theta_max_rad = best.0;
+                p.theta_max_time_s = tb;
+            }
+            _ => {}
+        }
+    }
+}
+
+impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
+    /// Which of (a, d, θ) may beat its maximum so far somewhere in the step, by the step's
+    /// bounds (all of them where there are none); the others' samples and refinement
+    /// could change nothing. The bound on a holds for the interpolant's derivative, not
+    /// for the model's right-hand side.
+    fn live(&self, s: &dyn DenseOutput) -> Live {
+        if !self.use_bounds {
+            return [true; 3];
+        }
+        let Some(bound) = step_bounds(s, self.ground, &self.reach) else {
+            return [true; 3];
+        };
+        let p = &self.peaks;
+        let max = [p.a_max_m_per_s2, p.d_max_m, p.theta_max_rad];
+        let mut live = [0, 1, 2].map(|q| bound[q] > max[q]);
+        live[A] |= self.sampling == PeakSampling::Model;
+        live
+    }
+}
+
+/// Which of the peak quantities (a, d, θ) a step's samples must look at.
+type Live = [bool; 3];
+/// The quantities' indices in [`Live`] and the refinement.
+const A: usize = 0;
+const D: usize = 1;
+const TH: usize = 2;
+
+/// How far from O the points the peaks are taken at reach.
+#[derive(Clone, Copy, Debug)]
+struct Reach {
+    /// The largest |ξ_x| and |ξ_y| of the bearings.
+    xi: [f64; 2],
+    /// The largest |s_j| of the cabinets' output points.
+    s: f64,
+}
+
+impl Reach {
+    fn of(g: &Geometry) -> Self {
+        let xi = g.xi.iter().fold([0.0f64; 2], |m, x| {
+            [m[0].max(x[0].abs()), m[1].max(x[1].abs())]
+        });
+        let s = (g.output_points.iter()).fold(0.0f64, |m, p| m.max(p[0].hypot(p[1])));
+        Self { xi, s }
+    }
+}
+
+/// Upper bounds of (max_j |a_j|, max_i |p_i|, |θ|) over a step, from the enclosures of its
+/// interpolant (None where the method offers none). With |θ| ≤ Θ < π/2 over the step,
+/// p_i = u + (R_θ − I)ξ_i gives |p_ix| ≤ |u_x| + (1 − cos Θ)|ξ_x| + sin Θ |ξ_y| (and
+/// likewise for y), and Eq. (17) gives |a_j| ≤ |ü_g + u̇̇| + (|θ̈| + θ̇²)|s_j|, where ü_g + u̇̇ is
+/// a polynomial over the step when the floor motion is a straight line over it (a record
+/// between two samples); otherwise the acceleration is not bounded.
+fn step_bounds<Gm: GroundMotion>(
+    s: &dyn DenseOutput,
+    ground: &Gm,
+    reach: &Reach,
+) -> Option<[f64; 3]> {
+    let enclose = |k: usize| s.bernstein(k);
+    let (ux, uy, th) = (enclose(UX)?, enclose(UY)?, enclose(THETA)?);
+    let theta = th.max_abs();
+    if !(theta < std::f64::consts::FRAC_PI_2) {
+        return None;
+    }
+    let (sin, one_minus_cos) = (theta.sin(), 1.0 - theta.cos());
+    let [x, y] = reach.xi;
+    let px = ux.max_abs() + one_minus_cos * x + sin * y;
+    let py = uy.max_abs() + sin * x + one_minus_cos * y;
+    let d = px.hypot(py);
+    let [t0, t1] = th.span();
+    let a = if ground.linear_on(t0, t1) {
+        let (vx, vy, om) = (enclose(VX)?, enclose(VY)?, enclose(OMEGA)?);
+        let (g0, g1) = (ground.accel(t0), ground.accel(t1));
+        let total = |v: &Bernstein, c: usize| v.derivative().plus_linear(g0[c], g1[c]).max_abs();
+        let w = om.max_abs();
+        total(&vx, 0).hypot(total(&vy, 1)) + (om.derivative().max_abs() + w * w) * reach.s
+    } else {
+        f64::INFINITY
+    };
+    // the samples' own rounding
+    Some([a, d, theta].map(|v| v * (1.0 + 1e-12)))
 }
 
 /// Bisects for the first time in [a, b] where the largest bearing displacement reaches `limit`.
@@ -380,29 +567,36 @@ impl<M: Model, Gm: GroundMotion> Observer for PeakTracker<'_, M, Gm> {
         self.t0 = t0;
         self.next = t0 + self.interval;
         self.x.copy_from_slice(y0);
-        self.sample(t0, None);
+        self.sample(t0, None, [true; 3]);
     }
 
     fn step(&mut self, s: &dyn DenseOutput) -> ControlFlow<()> {
         let t1 = s.t();
-        // with dense sampling only the platform states are interpolated
-        let m = match self.sampling {
-            PeakSampling::Dense => BALLS,
-            PeakSampling::Model => self.x.len(),
+        let live = self.live(s);
+        self.skipped += live.iter().filter(|l| !**l).count();
+        // with dense sampling only the platform states are interpolated, and of them only
+        // u and θ when the accelerations cannot beat their maximum
+        let m = match (self.sampling, live[A]) {
+            (PeakSampling::Model, _) => self.x.len(),
+            (PeakSampling::Dense, true) => BALLS,
+            (PeakSampling::Dense, false) => THETA + 1,
         };
+        let any = live.contains(&true);
         // grid points strictly inside the step, then the step end
         while self.next < t1 {
             let t = self.next;
-            let mut x = std::mem::take(&mut self.x);
-            s.interpolate(t, &mut x[..m]);
-            self.x = x;
-            self.sample(t, Some(s));
+            if any {
+                let mut x = std::mem::take(&mut self.x);
+                s.interpolate(t, &mut x[..m]);
+                self.x = x;
+            }
+            self.sample(t, Some(s), live);
             let k = ((t - self.t0) / self.interval).round() + 1.0;
             self.next = self.t0 + k * self.interval;
         }
         self.x[..m].copy_from_slice(&s.y()[..m]);
-        self.sample(t1, Some(s));
-        self.refine(s);
+        self.sample(t1, Some(s), live);
+        self.refine(s, live);
         if self.next <= t1 {
             let k = ((t1 - self.t0) / self.interval).floor() + 1.0;
             self.next = self.t0 + k * self.interval;
@@ -783,5 +977,46 @@ mod tests {
         x[0] = 0.02;
         x[5] = 0.1;
         assert!(energy(g, &x).potential > 0.0 && energy(g, &x).kinetic > 0.0);
+    }
+
+    /// The tracker that samples every step (no bounds) and the one that skips the steps
+    /// its bounds cover, driven by the same integration, find the same peaks to the bit,
+    /// at the same times, over the same sample count: the bounds only skip work. Both the
+    /// built-in floor (steps between samples: a bounded) and the free-response pulse (not
+    /// a straight line: only d and θ bounded) are checked, for N = 1 and 4 and both
+    /// samplings.
+    #[test]
+    fn bounded_steps_change_no_peak() {
+        use crate::integrate::{Dopri5, Dopri5Settings, Integrator, StepSettings, Tolerances};
+        use crate::model::{Forced, GenericModel};
+        use crate::record::{Excitation, TablePulse, builtin};
+        use crate::system::System;
+        let floor = Excitation::new(builtin::surrogate(), 0.9, 0.0);
+        let pulse = Excitation::new(TablePulse::default(), 1.0, 30.0);
+        for n in [1, 4] {
+            let mut sys = System::with_cabinets(n);
+            sys.ex_m = 0.05;
+            let model = GenericModel::new(&sys).unwrap();
+            for sampling in [PeakSampling::Dense, PeakSampling::Model] {
+                let grounds: [&dyn GroundMotion; 2] = [&floor, &pulse];
+                for (g, span) in grounds.into_iter().zip([12.0, 4.0]) {
+                    let mut bounded = PeakTracker::new(&model, &g, 1e-3, sampling);
+                    let mut every = PeakTracker::new(&model, &g, 1e-3, sampling);
+                    every.use_bounds = false;
+                    let problem = Forced::new(&model, &g);
+                    let tol = StepSettings::new(Tolerances::new(1e-6, 1e-9));
+                    let x0 = vec![0.0; model.n_states()];
+                    let mut both = (&mut bounded, &mut every);
+                    Dopri5::new(Dopri5Settings::new(tol))
+                        .integrate(&problem, 0.0, &x0, span, &mut both)
+                        .unwrap();
+                    assert_eq!(bounded.peaks, every.peaks, "N = {n}, {sampling:?}");
+                    assert!(
+                        bounded.skipped > 0,
+                        "N = {n}, {sampling:?}: nothing skipped"
+                    );
+                }
+            }
+        }
     }
 }

@@ -73,6 +73,11 @@ struct RunArgs {
     method: Method,
     #[command(flatten)]
     tol: super::args::ToleranceArgs,
+    /// Keep a step that ran across a kink whole, rather than redo it to end on the kink, when
+    /// its error estimate is at most this fraction of the tolerance (0 locates and steps
+    /// onto every kink).
+    #[arg(long, value_name = "E", default_value_t = ris_core::integrate::settings::KINK_REDO_ERROR)]
+    kink_redo_error: f64,
     /// Locate the bowl's kinks: on or off.
     #[arg(long, value_enum, default_value_t = Switch::On)]
     kinks: Switch,
@@ -136,6 +141,7 @@ fn study(a: RunArgs) -> Result<()> {
     study.options.method = a.method;
     study.options.step.tol = a.tol.tolerances()?;
     study.options.step.kinks = a.kinks.on();
+    study.options.step.kink_redo_error = a.kink_redo_error;
     study.options.step.max_steps = a.max_steps;
     study.model = a.model.unwrap_or_default();
     study.shard = match &a.shard {

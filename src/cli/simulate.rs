@@ -59,6 +59,11 @@ pub struct Args {
     kinks: super::args::Switch,
     #[command(flatten)]
     tol: super::args::ToleranceArgs,
+    /// Keep a step that ran across a kink whole, rather than redo it to end on the kink, when
+    /// its error estimate is at most this fraction of the tolerance (0 locates and steps
+    /// onto every kink).
+    #[arg(long, value_name = "E", default_value_t = ris_core::integrate::settings::KINK_REDO_ERROR)]
+    kink_redo_error: f64,
     /// How peak accelerations are sampled: dense (from the interpolant's derivative; cheap) or model (the rhs at each sample).
     #[arg(long, default_value = "dense")]
     peaks: ris_core::response::PeakSampling,
@@ -168,6 +173,7 @@ impl<S: Signal> Run<'_, S> {
         opts.step.tol = a.tol.tolerances()?;
         opts.peak_interval = a.peak_dt;
         opts.step.kinks = a.kinks.on();
+        opts.step.kink_redo_error = a.kink_redo_error;
         opts.peak_sampling = a.peaks;
         opts.step.max_steps = a.max_steps;
         if let Some(s) = &a.initial_state {

@@ -35,6 +35,10 @@ pub struct StudySpec {
     pub atol: f64,
     /// Whether the bowl's kinks are located.
     pub kinks: bool,
+    /// The error estimate within which a step across a kink is kept whole (0: every kink
+    /// exact; a study file without it was run so).
+    #[serde(default)]
+    pub kink_redo_error: f64,
     /// Which model: `auto`, `compiled` or `generic`.
     pub model: String,
     /// The slice of the grid this directory holds.
@@ -240,6 +244,7 @@ impl Study {
             rtol: self.options.step.tol.rtol,
             atol,
             kinks: self.options.step.kinks,
+            kink_redo_error: self.options.step.kink_redo_error,
             model: self.model.name().into(),
             shard: self.shard,
             system: self.system.to_toml_commented(),

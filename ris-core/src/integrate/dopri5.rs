@@ -11,9 +11,11 @@
 
 use super::driver::{Attempt, Stepper, drive};
 use super::{
-    DenseOutput, Integrator, Observer, OdeProblem, Outcome, Stats, StepSettings, error_norm,
+    Bernstein, DenseOutput, Integrator, Observer, OdeProblem, Outcome, Stats, StepSettings,
+    error_norm,
 };
 use crate::error::Result;
+use std::ops::Range;
 
 /// Settings of [`Dopri5`], with documented defaults.
 #[derive(Clone, Debug, PartialEq)]
@@ -70,6 +72,7 @@ pub struct Dopri5 {
     dense: Dense,
     t: f64,
     err_old: f64,
+    err_last: f64,
     last_rejected: bool,
     stiff_h_lambda: f64,
 }
@@ -139,10 +142,13 @@ impl DenseOutput for Dense {
         &self.y1
     }
     fn interpolate(&self, t: f64, out: &mut [f64]) {
+        self.interpolate_range(t, 0..out.len(), out);
+    }
+    fn interpolate_range(&self, t: f64, range: Range<usize>, out: &mut [f64]) {
         let th = (t - self.t0) / self.h;
         let th1 = 1.0 - th;
         let [r1, r2, r3, r4, r5] = &self.r;
-        for i in 0..out.len() {
+        for i in range {
             out[i] = r1[i] + th * (r2[i] + th1 * (r3[i] + th * (r4[i] + th1 * r5[i])));
         }
     }
@@ -157,6 +163,21 @@ impl DenseOutput for Dense {
             let dq = -p + th1 * dp;
             out[i] = (q + th * dq) / self.h;
         }
+    }
+    fn bernstein(&self, k: usize) -> Option<Bernstein> {
+        // r₁ + s r₂ + s(1−s) r₃ + s²(1−s) r₄ + s²(1−s)² r₅, each term in the quartic
+        // Bernstein basis: s = (0, ¼, ½, ¾, 1), s(1−s) = (0, ¼, ⅓, ¼, 0),
+        // s²(1−s) = (0, 0, ⅙, ¼, 0), s²(1−s)² = (0, 0, ⅙, 0, 0)
+        let [r1, r2, r3, r4, r5] = self.r.each_ref().map(|r| r[k]);
+        let b = [
+            r1,
+            r1 + 0.25 * (r2 + r3),
+            r1 + 0.5 * r2 + r3 / 3.0 + (r4 + r5) / 6.0,
+            r1 + 0.75 * r2 + 0.25 * (r3 + r4),
+            r1 + r2,
+        ];
+        let scale = r1.abs() + r2.abs() + r3.abs() + r4.abs() + r5.abs();
+        Some(Bernstein::new(b, 4, scale, [self.t0, self.t1]))
     }
 }
 
@@ -232,78 +253,94 @@ impl Dopri5 {
     /// The six stages after k[0] for a step h from (t, y); returns the error norm.
     fn stages<P: OdeProblem + ?Sized>(&mut self, p: &P, t: f64, h: f64, t_new: f64) -> f64 {
         let n = self.y.len();
-        let (y, ys) = (&self.y, &mut self.y_stage);
-        let k = &mut self.k;
-        for i in 0..n {
-            ys[i] = y[i] + h * A21 * k[0][i];
+        // every vector cut to n: the loops then run without bounds checks, and vectorise
+        let (y, ys) = (&self.y[..n], &mut self.y_stage[..n]);
+        let [k0, k1, k2, k3, k4, k5, k6] = &mut self.k;
+        {
+            let k0 = &k0[..n];
+            for i in 0..n {
+                ys[i] = y[i] + h * A21 * k0[i];
+            }
         }
-        p.rhs(t + C2 * h, ys, &mut k[1]);
-        for i in 0..n {
-            ys[i] = y[i] + h * (A31 * k[0][i] + A32 * k[1][i]);
+        p.rhs(t + C2 * h, ys, k1);
+        {
+            let (k0, k1) = (&k0[..n], &k1[..n]);
+            for i in 0..n {
+                ys[i] = y[i] + h * (A31 * k0[i] + A32 * k1[i]);
+            }
         }
-        p.rhs(t + C3 * h, ys, &mut k[2]);
-        for i in 0..n {
-            ys[i] = y[i] + h * (A41 * k[0][i] + A42 * k[1][i] + A43 * k[2][i]);
+        p.rhs(t + C3 * h, ys, k2);
+        {
+            let (k0, k1, k2) = (&k0[..n], &k1[..n], &k2[..n]);
+            for i in 0..n {
+                ys[i] = y[i] + h * (A41 * k0[i] + A42 * k1[i] + A43 * k2[i]);
+            }
         }
-        p.rhs(t + C4 * h, ys, &mut k[3]);
-        for i in 0..n {
-            ys[i] = y[i] + h * (A51 * k[0][i] + A52 * k[1][i] + A53 * k[2][i] + A54 * k[3][i]);
+        p.rhs(t + C4 * h, ys, k3);
+        {
+            let (k0, k1, k2, k3) = (&k0[..n], &k1[..n], &k2[..n], &k3[..n]);
+            for i in 0..n {
+                ys[i] = y[i] + h * (A51 * k0[i] + A52 * k1[i] + A53 * k2[i] + A54 * k3[i]);
+            }
         }
-        p.rhs(t + C5 * h, ys, &mut k[4]);
-        for i in 0..n {
-            ys[i] = y[i]
-                + h * (A61 * k[0][i]
-                    + A62 * k[1][i]
-                    + A63 * k[2][i]
-                    + A64 * k[3][i]
-                    + A65 * k[4][i]);
+        p.rhs(t + C5 * h, ys, k4);
+        {
+            let (k0, k1, k2, k3, k4) = (&k0[..n], &k1[..n], &k2[..n], &k3[..n], &k4[..n]);
+            for i in 0..n {
+                ys[i] = y[i]
+                    + h * (A61 * k0[i] + A62 * k1[i] + A63 * k2[i] + A64 * k3[i] + A65 * k4[i]);
+            }
         }
-        p.rhs(t_new, ys, &mut k[5]);
-        let yn = &mut self.y_new;
-        for i in 0..n {
-            yn[i] = y[i]
-                + h * (A71 * k[0][i]
-                    + A73 * k[2][i]
-                    + A74 * k[3][i]
-                    + A75 * k[4][i]
-                    + A76 * k[5][i]);
+        p.rhs(t_new, ys, k5);
+        let yn = &mut self.y_new[..n];
+        {
+            let (k0, k2, k3, k4, k5) = (&k0[..n], &k2[..n], &k3[..n], &k4[..n], &k5[..n]);
+            for i in 0..n {
+                yn[i] = y[i]
+                    + h * (A71 * k0[i] + A73 * k2[i] + A74 * k3[i] + A75 * k4[i] + A76 * k5[i]);
+            }
         }
-        p.rhs(t_new, yn, &mut k[6]);
-        for i in 0..n {
-            self.err[i] = h
-                * (E1 * k[0][i]
-                    + E3 * k[2][i]
-                    + E4 * k[3][i]
-                    + E5 * k[4][i]
-                    + E6 * k[5][i]
-                    + E7 * k[6][i]);
+        p.rhs(t_new, yn, k6);
+        let err = &mut self.err[..n];
+        {
+            let (k0, k2, k3, k4) = (&k0[..n], &k2[..n], &k3[..n], &k4[..n]);
+            let (k5, k6) = (&k5[..n], &k6[..n]);
+            for i in 0..n {
+                err[i] = h
+                    * (E1 * k0[i] + E3 * k2[i] + E4 * k3[i] + E5 * k4[i] + E6 * k5[i] + E7 * k6[i]);
+            }
         }
-        error_norm(&self.err, y, yn, &self.settings.step.tol)
+        error_norm(err, y, yn, &self.settings.step.tol)
     }
 
     fn build_dense(&mut self, t: f64, t_new: f64, h: f64) {
         let n = self.y.len();
-        let k = &self.k;
         let d = &mut self.dense;
         d.t0 = t;
         d.t1 = t_new;
         d.h = h;
         d.y0.copy_from_slice(&self.y);
         d.y1.copy_from_slice(&self.y_new);
+        let (y, yn) = (&self.y[..n], &self.y_new[..n]);
+        let [k0, _, k2, k3, k4, k5, k6] = &self.k;
+        let (k0, k2, k3, k4, k5, k6) = (&k0[..n], &k2[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n]);
+        let [r0, r1, r2, r3, r4] = &mut d.r;
+        let (r0, r1, r2, r3, r4) = (
+            &mut r0[..n],
+            &mut r1[..n],
+            &mut r2[..n],
+            &mut r3[..n],
+            &mut r4[..n],
+        );
         for i in 0..n {
-            let dy = self.y_new[i] - self.y[i];
-            let bspl = h * k[0][i] - dy;
-            d.r[0][i] = self.y[i];
-            d.r[1][i] = dy;
-            d.r[2][i] = bspl;
-            d.r[3][i] = dy - h * k[6][i] - bspl;
-            d.r[4][i] = h
-                * (D1 * k[0][i]
-                    + D3 * k[2][i]
-                    + D4 * k[3][i]
-                    + D5 * k[4][i]
-                    + D6 * k[5][i]
-                    + D7 * k[6][i]);
+            let dy = yn[i] - y[i];
+            let bspl = h * k0[i] - dy;
+            r0[i] = y[i];
+            r1[i] = dy;
+            r2[i] = bspl;
+            r3[i] = dy - h * k6[i] - bspl;
+            r4[i] =
+                h * (D1 * k0[i] + D3 * k2[i] + D4 * k3[i] + D5 * k4[i] + D6 * k5[i] + D7 * k6[i]);
         }
     }
 }
@@ -377,6 +414,7 @@ impl Stepper for Dopri5 {
                 h_new = h_new.min(h);
             }
             self.err_old = err.max(1e-4);
+            self.err_last = err;
             self.last_rejected = false;
             Attempt::Accepted { h_next: h_new }
         } else {
@@ -399,6 +437,10 @@ impl Stepper for Dopri5 {
         self.t = t;
         p.rhs(t, &self.y, &mut self.k[0]);
         stats.rhs_evals += 1;
+    }
+
+    fn last_error(&self) -> f64 {
+        self.err_last
     }
 
     fn trial_state(&self) -> &[f64] {
@@ -636,5 +678,54 @@ mod tests {
             e.to_string().contains("dopri5") && e.to_string().contains("y = "),
             "{e}"
         );
+    }
+
+    /// Checks each step's Bernstein enclosure against the interpolant it encloses.
+    struct EnclosureCheck {
+        steps: usize,
+    }
+    impl Observer for EnclosureCheck {
+        fn step(&mut self, s: &dyn DenseOutput) -> std::ops::ControlFlow<()> {
+            let (mut y, mut dy) = ([0.0; 2], [0.0; 2]);
+            for k in 0..2 {
+                let b = s.bernstein(k).unwrap();
+                assert_eq!(b.span(), [s.t_prev(), s.t()]);
+                let (d, [lo, hi], [dlo, dhi]) = (b.derivative(), b.range(), b.derivative().range());
+                for j in 0..=50 {
+                    let sigma = j as f64 / 50.0;
+                    let t = s.t_prev() + (s.t() - s.t_prev()) * sigma;
+                    s.interpolate(t, &mut y);
+                    s.interpolate_derivative(t, &mut dy);
+                    assert!(
+                        (b.eval(sigma) - y[k]).abs() <= 1e-14,
+                        "{} {}",
+                        b.eval(sigma),
+                        y[k]
+                    );
+                    // the derivative's rounding grows as 1/h (the last step is short)
+                    let scale: f64 = b.coeffs().iter().map(|c| c.abs()).sum();
+                    assert!(
+                        (d.eval(sigma) - dy[k]).abs() <= 1e-13 * scale / (s.t() - s.t_prev()),
+                        "{} {}",
+                        d.eval(sigma),
+                        dy[k]
+                    );
+                    assert!(lo <= y[k] && y[k] <= hi && dlo <= dy[k] && dy[k] <= dhi);
+                }
+            }
+            self.steps += 1;
+            std::ops::ControlFlow::Continue(())
+        }
+    }
+
+    #[test]
+    fn the_bernstein_enclosure_is_the_interpolant_and_bounds_it() {
+        let mut c = EnclosureCheck { steps: 0 };
+        let mut d = Dopri5::new(Dopri5Settings::new(StepSettings::new(Tolerances::new(
+            1e-4, 1e-8,
+        ))));
+        d.integrate(&Harmonic, 0.0, &[0.0, 1.0], 20.0, &mut c)
+            .unwrap();
+        assert!(c.steps > 10);
     }
 }

@@ -7,14 +7,17 @@
 //! locates the earliest root t* on the step's dense output (Illinois) and restarts the
 //! method there, so that the next step begins on the kink and none continues across it.
 //! Explicit methods redo the step from t₀ to end exactly on t* (their interpolant is
-//! inaccurate inside a step whose stages straddle the kink); implicit ones keep the step
-//! up to t* on their interpolant (observers see [t₀, t*]). When a
+//! inaccurate inside a step whose stages straddle the kink), unless the step's error
+//! estimate is within [`StepSettings::kink_redo_error`] of its tolerance: the kink's effect
+//! is then below what was asked for, and the step is kept whole without locating the
+//! root. Implicit methods keep the step up to t* on their interpolant (observers see
+//! [t₀, t*]). When a
 //! step is rejected and its trial end lies across a kink, the retry is aimed at the
 //! crossing predicted by linear interpolation of g, instead of shrinking blindly. A
 //! function whose root lies at the very start of a step is treated as already crossed (a
 //! ball resting on a boundary does not stall the integration).
 
-use super::{DenseOutput, Observer, OdeProblem, Outcome, Stats, StepSettings};
+use super::{Bernstein, DenseOutput, Observer, OdeProblem, Outcome, Stats, StepSettings};
 use crate::error::{Error, Result};
 
 /// What one attempted step came to.
@@ -77,6 +80,12 @@ pub trait Stepper {
     fn redo_at_kinks(&self) -> bool {
         false
     }
+    /// The scaled error estimate of the last accepted step (at most 1 when accepted; by
+    /// default infinite, unknown), against which [`StepSettings::kink_redo_error`] decides
+    /// whether a step across a kink is redone.
+    fn last_error(&self) -> f64 {
+        f64::INFINITY
+    }
     /// The current time.
     fn t(&self) -> f64;
     /// The current state.
@@ -111,6 +120,15 @@ where
 {
     let n = p.dim();
     params.tol.validate(n)?;
+    if !(params.kink_redo_error >= 0.0 && params.kink_redo_error.is_finite()) {
+        return Err(Error::invalid(
+            "kink_redo_error",
+            format!(
+                "must be finite and at least 0, got {}",
+                params.kink_redo_error
+            ),
+        ));
+    }
     if y0.len() != n {
         return Err(Error::invalid(
             "initial state",
@@ -223,7 +241,18 @@ where
                     });
                 }
                 stats.steps += 1;
-                let crossing = kinks.earliest_crossing(p, t_new, s.y(), s.dense(), &mut y_buf);
+                // a step well within its tolerance is kept whole across a kink: the kink's
+                // effect is below what was asked for, and locating and redoing it would
+                // only add work
+                let keep_whole = s.redo_at_kinks() && s.last_error() <= params.kink_redo_error;
+                let crossing = if keep_whole {
+                    if kinks.any_crossed(p, t_new, s.y()) {
+                        stats.kink_events += 1;
+                    }
+                    None
+                } else {
+                    kinks.earliest_crossing(p, t_new, s.y(), s.dense(), &mut y_buf)
+                };
                 let (flow, t_reached, h_next) = match crossing {
                     Some(tk) if tk < t_new && s.redo_at_kinks() => {
                         // the step's stages ran past the kink: redo it from its start so
@@ -367,6 +396,13 @@ impl DenseOutput for Truncated<'_> {
     fn interpolate_derivative(&self, t: f64, out: &mut [f64]) {
         self.inner.interpolate_derivative(t, out);
     }
+    fn interpolate_range(&self, t: f64, range: std::ops::Range<usize>, out: &mut [f64]) {
+        self.inner.interpolate_range(t, range, out);
+    }
+    fn bernstein(&self, k: usize) -> Option<Bernstein> {
+        // the whole step's enclosure encloses the part kept
+        self.inner.bernstein(k)
+    }
 }
 
 /// The kink functions' reference signs (the side of each kink the state is on) and values,
@@ -433,6 +469,17 @@ impl Kinks {
         h_next
     }
 
+    /// Whether any kink function crossed zero against its reference sign in the step ending
+    /// at (`t_end`, `y_end`), without locating where.
+    fn any_crossed<P: OdeProblem + ?Sized>(&mut self, p: &P, t_end: f64, y_end: &[f64]) -> bool {
+        if self.g_ref.is_empty() {
+            return false;
+        }
+        p.kinks(t_end, y_end, &mut self.g_end);
+        (self.g_ref.iter().zip(&self.g_start).zip(&self.g_end))
+            .any(|((&r, &g0), &g1)| r != 0 && sign(g1) == -r && sign(g0) != -r)
+    }
+
     /// After an accepted step ending at (`t_end`, `y_end`) with dense output `d`: the
     /// earliest time t* in it where kink functions cross zero against their reference
     /// signs, with every function whose root lies within a hair of t* kept for
@@ -466,9 +513,15 @@ impl Kinks {
             let (mut lo, mut hi) = (a, b);
             let (mut g_lo, mut g_hi) = (g_start[k], g_end[k]);
             // only roots no later than the earliest so far matter
+            let inputs = p.kink_inputs(k);
+            let at = |t: f64, y: &mut [f64]| {
+                for r in inputs.clone() {
+                    d.interpolate_range(t, r, y);
+                }
+                p.kink(k, t, y)
+            };
             if best < b {
-                d.interpolate(best, y);
-                let gb = p.kink(k, best, y);
+                let gb = at(best, y);
                 if sign(gb) == s {
                     continue;
                 }
@@ -485,8 +538,7 @@ impl Kinks {
                 if !(tm > lo && tm < hi) {
                     tm = 0.5 * (lo + hi);
                 }
-                d.interpolate(tm, y);
-                let gm = p.kink(k, tm, y);
+                let gm = at(tm, y);
                 if sign(gm) != s {
                     hi = tm;
                     g_hi = gm;

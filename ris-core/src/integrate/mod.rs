@@ -11,6 +11,7 @@
 pub mod auto;
 pub mod dopri5;
 pub mod driver;
+pub mod enclosure;
 pub mod implicit;
 pub mod radau5;
 pub mod rodas;
@@ -21,6 +22,7 @@ mod stiff_tests;
 pub use auto::Auto;
 pub use dopri5::{Dopri5, Dopri5Settings};
 pub use driver::{Attempt, Stepper, drive};
+pub use enclosure::Bernstein;
 pub use implicit::ImplicitSettings;
 pub use radau5::Radau5;
 pub use rodas::Rodas4;
@@ -30,7 +32,7 @@ pub use crate::linalg::JacobianStructure;
 
 use crate::error::Result;
 use nalgebra::DMatrix;
-use std::ops::ControlFlow;
+use std::ops::{ControlFlow, Range};
 
 /// An initial-value problem ẏ = f(t, y).
 pub trait OdeProblem {
@@ -64,6 +66,11 @@ pub trait OdeProblem {
         let mut g = vec![0.0; self.n_kinks()];
         self.kinks(t, y, &mut g);
         g[k]
+    }
+    /// The components of y that kink function `k` reads, as up to two ranges (by default
+    /// all of them): root finding interpolates only these.
+    fn kink_inputs(&self, _k: usize) -> [Range<usize>; 2] {
+        [0..self.dim(), 0..0]
     }
     /// Where an accepted state has left the region the problem describes (for example, a
     /// ball far outside any bowl the system has): what happened and where, and the
@@ -168,7 +175,8 @@ pub struct Stats {
     pub factorisations: usize,
     /// Linear solves (back-substitutions).
     pub linear_solves: usize,
-    /// Kinks located and stepped onto.
+    /// Steps that crossed a kink: located and stepped onto, or kept whole when within
+    /// their tolerance ([`StepSettings::kink_redo_error`]).
     pub kink_events: usize,
     /// Switches between explicit and implicit integration (automatic method choice).
     pub method_switches: usize,
@@ -203,6 +211,17 @@ pub trait DenseOutput {
     /// The time derivative of the interpolant at `t` (leading components, as for
     /// [`DenseOutput::interpolate`]).
     fn interpolate_derivative(&self, t: f64, out: &mut [f64]);
+    /// Component `k` of the interpolant over the whole step as a polynomial in Bernstein
+    /// form, whose coefficients enclose it ([`Bernstein::range`]); `None` (the default)
+    /// when the method does not offer one.
+    fn bernstein(&self, _k: usize) -> Option<Bernstein> {
+        None
+    }
+    /// The components `range` of the state at `t` into `out[range]` (by default through
+    /// [`DenseOutput::interpolate`] of the leading components up to the range's end).
+    fn interpolate_range(&self, t: f64, range: Range<usize>, out: &mut [f64]) {
+        self.interpolate(t, &mut out[..range.end]);
+    }
 }
 
 /// Receives the start of an integration and each accepted step.
@@ -277,11 +296,23 @@ pub trait Integrator {
 /// The weighted RMS norm used by the error controls: sqrt(mean((e_i / (atol_i + rtol·max(|a_i|, |b_i|)))²)).
 #[inline]
 pub fn error_norm(err: &[f64], a: &[f64], b: &[f64], tol: &Tolerances) -> f64 {
+    let n = err.len();
+    let (a, b) = (&a[..n], &b[..n]);
+    let scaled = |i: usize, atol: f64| err[i] / (atol + tol.rtol * a[i].abs().max(b[i].abs()));
     let mut s = 0.0;
-    for i in 0..err.len() {
-        let sk = tol.atol.get(i) + tol.rtol * a[i].abs().max(b[i].abs());
-        let q = err[i] / sk;
-        s += q * q;
+    match &tol.atol {
+        Atol::Scalar(atol) => {
+            for i in 0..n {
+                let q = scaled(i, *atol);
+                s += q * q;
+            }
+        }
+        Atol::PerState(atol) => {
+            for i in 0..n {
+                let q = scaled(i, atol[i]);
+                s += q * q;
+            }
+        }
     }
-    (s / err.len() as f64).sqrt()
+    (s / n as f64).sqrt()
 }

@@ -9,6 +9,10 @@ pub const BUDGET_FLOOR: f64 = 100_000.0;
 /// Steps per simulated second in the default budget ([`StepSettings::step_budget`]).
 pub const BUDGET_PER_SECOND: f64 = 100_000.0;
 
+/// The default [`StepSettings::kink_redo_error`]: a step that ran across a kink is kept when
+/// its error estimate is within 1% of the tolerance.
+pub const KINK_REDO_ERROR: f64 = 0.01;
+
 /// Settings common to every method, with documented defaults.
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
@@ -27,6 +31,11 @@ pub struct StepSettings {
     pub fixed_step: Option<f64>,
     /// End steps on the problem's kinks (default true).
     pub kinks: bool,
+    /// How far within its tolerance a step that ran across a kink must be for the explicit
+    /// method to keep it whole instead of redoing it to end on the kink: the step is kept
+    /// when its scaled error estimate is at most this (default [`KINK_REDO_ERROR`]); 0
+    /// redoes every such step (every kink exact).
+    pub kink_redo_error: f64,
     /// Safety factor of the step-size controller (default 0.9).
     pub safety: f64,
 }
@@ -47,6 +56,7 @@ impl StepSettings {
             max_steps: None,
             fixed_step: None,
             kinks: true,
+            kink_redo_error: KINK_REDO_ERROR,
             safety: 0.9,
         }
     }
@@ -110,6 +120,13 @@ impl StepSettings {
     /// With steps ending on the problem's kinks, or not.
     pub fn with_kinks(mut self, kinks: bool) -> Self {
         self.kinks = kinks;
+        self
+    }
+
+    /// With this error estimate below which a step across a kink is kept whole (0: every
+    /// kink exact).
+    pub fn with_kink_redo_error(mut self, kink_redo_error: f64) -> Self {
+        self.kink_redo_error = kink_redo_error;
         self
     }
 

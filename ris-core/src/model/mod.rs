@@ -235,6 +235,11 @@ impl<M: Model, G: GroundMotion> OdeProblem for Forced<M, G> {
     fn kink(&self, k: usize, _t: f64, y: &[f64]) -> f64 {
         kink_function(self.model.geometry(), y, k)
     }
+    fn kink_inputs(&self, k: usize) -> [std::ops::Range<usize>; 2] {
+        // u and θ, and bearing k/4's ball
+        let ball = BALLS + 2 * (k / 4);
+        [0..THETA + 1, ball..ball + 2]
+    }
     #[inline]
     fn leaves_domain(&self, _t: f64, y: &[f64]) -> Option<String> {
         outside_bowl(self.model.geometry(), y)

@@ -29,6 +29,10 @@ pub trait Signal: Send + Sync {
     fn duration(&self) -> f64;
     /// A name for outputs.
     fn name(&self) -> &str;
+    /// Whether the signal is a straight line over [t0, t1] (default: not known to be).
+    fn linear_on(&self, _t0: f64, _t1: f64) -> bool {
+        false
+    }
 }
 
 /// What a model is driven by: the floor acceleration ü_g(t) in m/s², bottom-frame axes.
@@ -39,6 +43,10 @@ pub trait GroundMotion: Send + Sync {
     fn breakpoints(&self) -> &[f64];
     /// The natural length (s).
     fn duration(&self) -> f64;
+    /// Whether ü_g is a straight line over [t0, t1] (default: not known to be).
+    fn linear_on(&self, _t0: f64, _t1: f64) -> bool {
+        false
+    }
 }
 
 /// A sampled ground-motion record, linear between samples.
@@ -281,6 +289,15 @@ impl Signal for Record {
     fn name(&self) -> &str {
         &self.name
     }
+    fn linear_on(&self, t0: f64, t1: f64) -> bool {
+        let n = self.time.len();
+        if !(t0 >= self.time[0] && t1 <= self.time[n - 1] && t0 <= t1) {
+            return false;
+        }
+        // one segment holds both ends: no sample strictly between them
+        let k = self.segment(t0);
+        t1 <= self.time[k + 1]
+    }
 }
 
 /// A signal scaled by a factor and applied at an incidence angle.
@@ -334,6 +351,9 @@ impl<S: Signal> GroundMotion for Excitation<S> {
     fn duration(&self) -> f64 {
         self.signal.duration()
     }
+    fn linear_on(&self, t0: f64, t1: f64) -> bool {
+        self.signal.linear_on(t0, t1)
+    }
 }
 
 impl<G: GroundMotion + ?Sized> GroundMotion for &G {
@@ -345,6 +365,9 @@ impl<G: GroundMotion + ?Sized> GroundMotion for &G {
     }
     fn duration(&self) -> f64 {
         (**self).duration()
+    }
+    fn linear_on(&self, t0: f64, t1: f64) -> bool {
+        (**self).linear_on(t0, t1)
     }
 }
 
@@ -361,6 +384,9 @@ impl<S: Signal + ?Sized> Signal for &S {
     fn name(&self) -> &str {
         (**self).name()
     }
+    fn linear_on(&self, t0: f64, t1: f64) -> bool {
+        (**self).linear_on(t0, t1)
+    }
 }
 
 /// No ground motion (free vibration from an initial state).
@@ -376,6 +402,9 @@ impl GroundMotion for Still {
     }
     fn duration(&self) -> f64 {
         0.0
+    }
+    fn linear_on(&self, _t0: f64, _t1: f64) -> bool {
+        true
     }
 }
 
