@@ -1,10 +1,13 @@
-//! The kink policy of Dormand–Prince: a step that ran across a kink is kept whole when its
-//! error estimate is within `kink_redo_error` of the tolerance, and redone to end on the
-//! kink otherwise; 0 steps onto every kink.
+//! The kink policy of Dormand–Prince: a step that ran across a mild kink is kept whole when
+//! its error estimate is within `kink_redo_error` of the tolerance, and redone to end on the
+//! kink otherwise; 0 (the default) steps onto every kink.
 
 use ris_core::integrate::{NoObserver, StepSettings, Tolerances};
 use ris_core::record::{Excitation, builtin};
 use ris_core::{GenericModel, SimOptions, SimResult, System, simulate};
+
+/// A setting that keeps steps within 1% of their tolerance across mild kinks.
+const KEPT: f64 = 0.01;
 
 fn run(rtol: f64, kink_redo_error: f64) -> SimResult {
     let model = GenericModel::new(&System::with_cabinets(2)).unwrap();
@@ -29,8 +32,9 @@ fn peak_difference(a: &SimResult, b: &SimResult) -> f64 {
 #[test]
 fn kept_steps_save_work_within_the_tolerance_and_zero_keeps_every_kink_exact() {
     let reference = run(1e-10, 0.0);
+    assert_eq!(ris_core::integrate::settings::KINK_REDO_ERROR, 0.0);
     let exact = run(1e-4, 0.0);
-    let kept = run(1e-4, ris_core::integrate::settings::KINK_REDO_ERROR);
+    let kept = run(1e-4, KEPT);
     // every crossing redone costs a step; keeping most of them saves those steps
     assert!(
         kept.stats.rhs_evals < exact.stats.rhs_evals,
@@ -49,7 +53,7 @@ fn kept_steps_save_work_within_the_tolerance_and_zero_keeps_every_kink_exact() {
     // at a tight tolerance the steps are too close to it to be kept: kinks are located,
     // and the peaks are as exact as with every kink located (both within the reference's
     // own error, about 1e-8)
-    let tight = run(1e-9, ris_core::integrate::settings::KINK_REDO_ERROR);
+    let tight = run(1e-9, KEPT);
     let tight_exact = run(1e-9, 0.0);
     assert!(peak_difference(&tight, &reference) < 1e-7);
     assert!(peak_difference(&tight_exact, &reference) < 1e-7);

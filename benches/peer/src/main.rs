@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo run --release --manifest-path benches/peer/Cargo.toml -- [--quick] [--out DIR]
-//!     [--record FILE] [--ris PATH]
+//!     [--record FILE] [--ris PATH] [--kink-redo-error E]
 //! ```
 //!
 //! `--record` names the 12 s floor record CSV; without it the record is
@@ -28,7 +28,8 @@ struct Args {
     ris: PathBuf,
 }
 
-const USAGE: &str = "usage: ris-peer [--quick] [--out DIR] [--record FILE] [--ris PATH]";
+const USAGE: &str =
+    "usage: ris-peer [--quick] [--out DIR] [--record FILE] [--ris PATH] [--kink-redo-error E]";
 
 fn parse_args() -> Result<Args> {
     let mut a = Args {
@@ -48,6 +49,12 @@ fn parse_args() -> Result<Args> {
             "--out" => a.out = value()?.into(),
             "--record" => a.record = Some(value()?.into()),
             "--ris" => a.ris = value()?.into(),
+            "--kink-redo-error" => {
+                let e: f64 = value()?.parse().context("--kink-redo-error")?;
+                ris_peer::runs::KINK_REDO_ERROR
+                    .set(e)
+                    .map_err(|_| anyhow::anyhow!("--kink-redo-error given twice"))?;
+            }
             "-h" | "--help" => {
                 println!("{USAGE}");
                 std::process::exit(0);

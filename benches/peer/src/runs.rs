@@ -117,6 +117,10 @@ impl Outcome {
     }
 }
 
+/// `kink_redo_error` for ris's runs other than the reference (`--kink-redo-error`; unset:
+/// ris's default).
+pub static KINK_REDO_ERROR: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+
 /// One ris run at `rtol` (and `atol`): `simulate` with its defaults otherwise.
 pub fn run_ris(model: &AnyModel, floor: &Floor, rtol: f64, atol: f64) -> Result<Outcome> {
     run_ris_kinks(model, floor, (rtol, atol), true)
@@ -134,6 +138,11 @@ pub fn run_ris_kinks(
     let mut opts = SimOptions::new(floor.duration());
     opts.step.tol = Tolerances::new(rtol, atol);
     opts.step.kinks = kinks;
+    if let Some(e) = KINK_REDO_ERROR.get()
+        && rtol > crate::bench::REFERENCE_TOL.0
+    {
+        opts.step.kink_redo_error = *e;
+    }
     let r = simulate(model, &ground, &opts, &mut NoObserver)?;
     let wall_s = start.elapsed().as_secs_f64();
     Ok(Outcome {

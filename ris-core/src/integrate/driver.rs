@@ -244,11 +244,17 @@ where
                 // a step well within its tolerance is kept whole across a kink: the kink's
                 // effect is below what was asked for, and locating and redoing it would
                 // only add work
-                let keep_whole = s.redo_at_kinks() && s.last_error() <= params.kink_redo_error;
+                let keep_whole = s.redo_at_kinks()
+                    && s.last_error() <= params.kink_redo_error
+                    && match kinks.crossed(p, t_new, s.y()) {
+                        Crossed::None => true,
+                        Crossed::Mild => {
+                            stats.kink_events += 1;
+                            true
+                        }
+                        Crossed::Strong => false,
+                    };
                 let crossing = if keep_whole {
-                    if kinks.any_crossed(p, t_new, s.y()) {
-                        stats.kink_events += 1;
-                    }
                     None
                 } else {
                     kinks.earliest_crossing(p, t_new, s.y(), s.dense(), &mut y_buf)
@@ -405,6 +411,16 @@ impl DenseOutput for Truncated<'_> {
     }
 }
 
+/// Which kinks a step crossed.
+enum Crossed {
+    /// None.
+    None,
+    /// Only mild ones ([`OdeProblem::kink_is_mild`]).
+    Mild,
+    /// At least one that is not mild.
+    Strong,
+}
+
 /// The kink functions' reference signs (the side of each kink the state is on) and values,
 /// with the scratch for locating their roots, all sized once: following the kinks does not
 /// allocate. With no kink functions every method is a no-op.
@@ -469,15 +485,24 @@ impl Kinks {
         h_next
     }
 
-    /// Whether any kink function crossed zero against its reference sign in the step ending
+    /// Which kink functions crossed zero against their reference signs in the step ending
     /// at (`t_end`, `y_end`), without locating where.
-    fn any_crossed<P: OdeProblem + ?Sized>(&mut self, p: &P, t_end: f64, y_end: &[f64]) -> bool {
+    fn crossed<P: OdeProblem + ?Sized>(&mut self, p: &P, t_end: f64, y_end: &[f64]) -> Crossed {
         if self.g_ref.is_empty() {
-            return false;
+            return Crossed::None;
         }
         p.kinks(t_end, y_end, &mut self.g_end);
-        (self.g_ref.iter().zip(&self.g_start).zip(&self.g_end))
-            .any(|((&r, &g0), &g1)| r != 0 && sign(g1) == -r && sign(g0) != -r)
+        let mut crossed = Crossed::None;
+        for k in 0..self.g_ref.len() {
+            let (r, g0, g1) = (self.g_ref[k], self.g_start[k], self.g_end[k]);
+            if r != 0 && sign(g1) == -r && sign(g0) != -r {
+                if !p.kink_is_mild(k) {
+                    return Crossed::Strong;
+                }
+                crossed = Crossed::Mild;
+            }
+        }
+        crossed
     }
 
     /// After an accepted step ending at (`t_end`, `y_end`) with dense output `d`: the

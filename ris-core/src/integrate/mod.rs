@@ -67,6 +67,13 @@ pub trait OdeProblem {
         self.kinks(t, y, &mut g);
         g[k]
     }
+    /// Whether kink `k` is mild: the jump in the right-hand side's derivative across it is
+    /// small enough that an explicit step across it may be kept whole when its error
+    /// estimate is well within the tolerance ([`StepSettings::kink_redo_error`]). By
+    /// default none is.
+    fn kink_is_mild(&self, _k: usize) -> bool {
+        false
+    }
     /// The components of y that kink function `k` reads, as up to two ranges (by default
     /// all of them): root finding interpolates only these.
     fn kink_inputs(&self, _k: usize) -> [Range<usize>; 2] {

@@ -9,9 +9,11 @@ pub const BUDGET_FLOOR: f64 = 100_000.0;
 /// Steps per simulated second in the default budget ([`StepSettings::step_budget`]).
 pub const BUDGET_PER_SECOND: f64 = 100_000.0;
 
-/// The default [`StepSettings::kink_redo_error`]: a step that ran across a kink is kept when
-/// its error estimate is within 1% of the tolerance.
-pub const KINK_REDO_ERROR: f64 = 0.01;
+/// The default [`StepSettings::kink_redo_error`]: every step that ran across a kink is redone
+/// to end on it. Dormand–Prince's error estimate does not see all of a kink's effect: kept
+/// steps cost about 1e-4 to 1e-3 relative in the peaks at 100-200 Hz records whatever the
+/// tolerance (docs/integrators.md), so keeping them is a choice for loose tolerances.
+pub const KINK_REDO_ERROR: f64 = 0.0;
 
 /// Settings common to every method, with documented defaults.
 #[derive(Clone, Debug, PartialEq)]
@@ -31,10 +33,11 @@ pub struct StepSettings {
     pub fixed_step: Option<f64>,
     /// End steps on the problem's kinks (default true).
     pub kinks: bool,
-    /// How far within its tolerance a step that ran across a kink must be for the explicit
-    /// method to keep it whole instead of redoing it to end on the kink: the step is kept
-    /// when its scaled error estimate is at most this (default [`KINK_REDO_ERROR`]); 0
-    /// redoes every such step (every kink exact).
+    /// How far within its tolerance a step that ran across a mild kink
+    /// ([`super::OdeProblem::kink_is_mild`]) must be for the explicit method to keep it
+    /// whole instead of redoing it to end on the kink: the step is kept when its scaled
+    /// error estimate is at most this. Default [`KINK_REDO_ERROR`], 0: every step across a
+    /// kink is redone (every kink exact).
     pub kink_redo_error: f64,
     /// Safety factor of the step-size controller (default 0.9).
     pub safety: f64,

@@ -235,6 +235,11 @@ impl<M: Model, G: GroundMotion> OdeProblem for Forced<M, G> {
     fn kink(&self, k: usize, _t: f64, y: &[f64]) -> f64 {
         kink_function(self.model.geometry(), y, k)
     }
+    fn kink_is_mild(&self, k: usize) -> bool {
+        // the sphere-to-cone edge (η'' drops from about 1/R to 0), not the lip (η'' jumps
+        // from 0 to s_o, or to the Hertz lip's infinite curvature)
+        k.is_multiple_of(2)
+    }
     fn kink_inputs(&self, k: usize) -> [std::ops::Range<usize>; 2] {
         // u and θ, and bearing k/4's ball
         let ball = BALLS + 2 * (k / 4);
