@@ -434,6 +434,8 @@ struct Kinks {
     /// Values at a rejected trial's end.
     g_trial: Vec<f64>,
     roots: Vec<(f64, usize)>,
+    /// the crossed functions in the order their roots are solved for
+    order: Vec<(f64, usize)>,
     crossed: Vec<usize>,
     before: Vec<i8>,
 }
@@ -446,6 +448,7 @@ impl Kinks {
             g_end: vec![0.0; nk],
             g_trial: vec![0.0; nk],
             roots: Vec::with_capacity(nk),
+            order: Vec::with_capacity(nk),
             crossed: Vec::with_capacity(nk),
             before: Vec::with_capacity(nk),
         };
@@ -529,12 +532,22 @@ impl Kinks {
         let tol = 1e-10 * (b - a) + 2.0 * f64::EPSILON * b.abs();
         self.roots.clear();
         self.crossed.clear();
-        let mut best = b;
+        // the functions that crossed, earliest first by linear interpolation of g: the
+        // earliest root is then usually solved for first, and each later one is dismissed
+        // by one evaluation at it
+        self.order.clear();
         for k in 0..g_ref.len() {
             let s = g_ref[k];
-            if s == 0 || sign(g_end[k]) != -s || sign(g_start[k]) == -s {
-                continue;
+            if s != 0 && sign(g_end[k]) == -s && sign(g_start[k]) != -s {
+                let (g0, g1) = (g_start[k], g_end[k]);
+                let frac = if g0 != g1 { g0 / (g0 - g1) } else { 0.0 };
+                self.order.push((frac, k));
             }
+        }
+        self.order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
+        let mut best = b;
+        for &(_, k) in &self.order {
+            let s = g_ref[k];
             let (mut lo, mut hi) = (a, b);
             let (mut g_lo, mut g_hi) = (g_start[k], g_end[k]);
             // only roots no later than the earliest so far matter
