@@ -73,6 +73,7 @@ def simulate(
     atol: float = 1e-9,
     duration: Optional[float] = None,
     kinks: bool = True,
+    kink_redo_error: float = 0.0,
     model: Optional[str] = None,
     history_dt: Optional[float] = 0.01,
     peak_dt: float = 1e-3,
@@ -86,7 +87,8 @@ def simulate(
     """
     text, history = _native.simulate(
         system, record, float(scale), float(angle), method, float(rtol), float(atol),
-        duration, bool(kinks), model, history_dt, float(peak_dt), peaks, max_steps,
+        duration, bool(kinks), float(kink_redo_error), model, history_dt, float(peak_dt),
+        peaks, max_steps,
     )
     report = json.loads(text)
     for w in report["warnings"]:
@@ -188,6 +190,7 @@ def ida(
     out: Optional[PathLike] = None,
     progress: bool = True,
     kinks: bool = True,
+    kink_redo_error: float = 0.0,
     model: Optional[str] = None,
     max_steps: Optional[int] = None,
     plots: bool = True,
@@ -208,7 +211,8 @@ def ida(
             text = _native.ida(
                 recs, [int(c) for c in cabinets], [float(v) for v in ex],
                 [float(v) for v in ey], [float(v) for v in angles], grid_scales, system,
-                method, float(rtol), float(atol), bool(kinks), model, max_steps, threads,
+                method, float(rtol), float(atol), bool(kinks), float(kink_redo_error), model,
+                max_steps, threads,
                 directory, bool(plots and out is not None), bar,
             )
         finally:

@@ -107,6 +107,7 @@ class Run:
     kink_events: int
     method_switches: int
     kinks: bool
+    kink_redo_error: float
     rtol: float
     atol: float
     peak_sampling: str
@@ -133,6 +134,7 @@ def simulate(
     atol: float = 1e-9,
     duration: Optional[float] = None,
     kinks: bool = True,
+    kink_redo_error: float = 0.0,
     model: Optional[str] = None,
     history_dt: Optional[float] = 0.01,
     peak_dt: float = 1e-3,
@@ -154,6 +156,7 @@ def ida(
     out: Optional[PathLike] = None,
     progress: bool = True,
     kinks: bool = True,
+    kink_redo_error: float = 0.0,
     model: Optional[str] = None,
     max_steps: Optional[int] = None,
     plots: bool = True,

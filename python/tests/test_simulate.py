@@ -64,6 +64,18 @@ def test_options_reach_the_run_as_on_the_command_line():
     assert run.model == "generic" and run.duration_s == 12.0
 
 
+def test_kept_kink_steps_are_the_cli_ones():
+    run = ris.simulate(ris.System(cabinets=8), ris.Record.read(FLOOR), scale=0.9, rtol=1e-4,
+                       duration=12.0, kink_redo_error=0.01, history_dt=None)
+    cli = cli_json("simulate", "--cabinets", 8, "--record", FLOOR, "--scale", 0.9,
+                   "--rtol", 1e-4, "--duration", 12, "--kink-redo-error", 0.01)
+    same_as_cli(run.to_dict(), cli)
+    exact = ris.simulate(ris.System(cabinets=8), ris.Record.read(FLOOR), scale=0.9, rtol=1e-4,
+                         duration=12.0, history_dt=None)
+    assert run.kink_redo_error == 0.01 and exact.kink_redo_error == 0.0
+    assert run.rhs_evals < exact.rhs_evals
+
+
 def test_the_history_is_the_cli_history(tmp_path):
     out = tmp_path / "h.csv"
     run = ris.simulate(ris.System(cabinets=2), ris.Record.read(FLOOR), scale=0.5, history_dt=0.01)
