@@ -223,31 +223,31 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
     }
 
     fn sample_acceleration(&mut self, t: f64, step: Option<&dyn DenseOutput>) {
-        let g = self.model.geometry();
         let ag = self.ground.accel(t);
         match (self.sampling, step) {
             (PeakSampling::Dense, Some(s)) => s.interpolate_derivative(t, &mut self.dx[..BALLS]),
             _ => self.model.rhs(&self.x, ag, &mut self.dx),
         }
-        let rot = Rotation::of_state(&self.x);
-        cabinet_accelerations_at(g, &self.x, &self.dx, ag, &rot, &mut self.acc);
+        let (a2, j) = self.largest_acceleration_sq(ag);
         let p = &mut self.peaks;
         // squared magnitudes are compared; a square root only when a maximum is beaten
-        let a2_max = p.a_max_m_per_s2 * p.a_max_m_per_s2;
-        let (mut best, mut bj) = (a2_max, usize::MAX);
-        for (j, a) in self.acc.iter().enumerate() {
-            let m2 = a[0] * a[0] + a[1] * a[1];
-            if m2 > best {
-                best = m2;
-                bj = j;
-            }
-        }
-        if bj != usize::MAX {
-            p.a_max_m_per_s2 = best.sqrt();
+        if a2 > p.a_max_m_per_s2 * p.a_max_m_per_s2 {
+            p.a_max_m_per_s2 = a2.sqrt();
             p.a_max_time_s = t;
-            p.a_max_cabinet = bj + 1;
+            p.a_max_cabinet = j + 1;
             self.new_max[A] = Some(t);
         }
+    }
+
+    /// The largest |a_j|² of Eq. (17) and its cabinet (the first, on a tie), from the state
+    /// in x and its rate in dx under the floor acceleration `ag`.
+    fn largest_acceleration_sq(&mut self, ag: [f64; 2]) -> (f64, usize) {
+        let g = self.model.geometry();
+        let rot = Rotation::of_state(&self.x);
+        cabinet_accelerations_at(g, &self.x, &self.dx, ag, &rot, &mut self.acc);
+        (self.acc.iter().enumerate())
+            .map(|(j, a)| (a[0] * a[0] + a[1] * a[1], j))
+            .fold((f64::NEG_INFINITY, 0), |m, x| if x.0 > m.0 { x } else { m })
     }
 
     fn sample_displacement(&mut self, t: f64, step: Option<&dyn DenseOutput>) {
@@ -306,19 +306,12 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
                 self.model.rhs(&self.x, ag, &mut self.dx);
             }
         }
-        let rot = Rotation::of_state(&self.x);
-        cabinet_accelerations_at(g, &self.x, &self.dx, ag, &rot, &mut self.acc);
-        let (a2, j) = self
-            .acc
-            .iter()
-            .enumerate()
-            .map(|(j, a)| (a[0] * a[0] + a[1] * a[1], j))
-            .fold((f64::NEG_INFINITY, 0), |m, x| if x.0 > m.0 { x } else { m });
+        let (a2, j) = self.largest_acceleration_sq(ag);
         (a2.sqrt(), j)
     }
 
-    /// Locates the maxima sampled in this step on the dense output (golden-section search
-    /// over one sample interval each side, within the step), so that short spikes (an
+    /// Locates the maxima sampled in this step on the dense output (Brent's method over one
+    /// sample interval each side, within the step), so that short spikes (an
     /// impact through a stiff lip lasts about a millisecond) are not under-read. A maximum
     /// sampled at the step's end is searched for again over the first sample interval of
     /// the next step, where its peak may lie, unless that step samples a larger value. A

@@ -76,7 +76,12 @@ struct RunArgs {
     /// Keep a step that ran across a kink whole, rather than redo it to end on the kink, when
     /// its error estimate is at most this fraction of the tolerance (0 locates and steps
     /// onto every kink).
-    #[arg(long, value_name = "E", default_value_t = ris_core::integrate::settings::KINK_REDO_ERROR)]
+    #[arg(
+        long,
+        value_name = "E",
+        default_value_t = ris_core::integrate::settings::KINK_REDO_ERROR,
+        value_parser = super::args::parse_kink_redo_error
+    )]
     kink_redo_error: f64,
     /// Locate the bowl's kinks: on or off.
     #[arg(long, value_enum, default_value_t = Switch::On)]

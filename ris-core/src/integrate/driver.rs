@@ -241,23 +241,20 @@ where
                     });
                 }
                 stats.steps += 1;
-                // a step well within its tolerance is kept whole across a kink: the kink's
-                // effect is below what was asked for, and locating and redoing it would
-                // only add work
-                let keep_whole = s.redo_at_kinks()
-                    && s.last_error() <= params.kink_redo_error
-                    && match kinks.crossed(p, t_new, s.y()) {
-                        Crossed::None => true,
-                        Crossed::Mild => {
-                            stats.kink_events += 1;
-                            true
-                        }
-                        Crossed::Strong => false,
-                    };
-                let crossing = if keep_whole {
-                    None
-                } else {
-                    kinks.earliest_crossing(p, t_new, s.y(), s.dense(), &mut y_buf)
+                kinks.measure(p, t_new, s.y());
+                // a step well within its tolerance is kept whole across mild kinks when the
+                // settings allow: locating and redoing them would only add work
+                let kept = (params.kink_redo_error > 0.0
+                    && s.redo_at_kinks()
+                    && s.last_error() <= params.kink_redo_error)
+                    .then(|| kinks.crossed(p))
+                    .filter(|c| *c != Crossed::Strong);
+                if kept == Some(Crossed::Mild) {
+                    stats.kink_events += 1;
+                }
+                let crossing = match kept {
+                    Some(_) => None,
+                    None => kinks.earliest_crossing(p, s.dense(), &mut y_buf),
                 };
                 let (flow, t_reached, h_next) = match crossing {
                     Some(tk) if tk < t_new && s.redo_at_kinks() => {
@@ -412,6 +409,7 @@ impl DenseOutput for Truncated<'_> {
 }
 
 /// Which kinks a step crossed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Crossed {
     /// None.
     None,
@@ -488,13 +486,18 @@ impl Kinks {
         h_next
     }
 
-    /// Which kink functions crossed zero against their reference signs in the step ending
-    /// at (`t_end`, `y_end`), without locating where.
-    fn crossed<P: OdeProblem + ?Sized>(&mut self, p: &P, t_end: f64, y_end: &[f64]) -> Crossed {
-        if self.g_ref.is_empty() {
-            return Crossed::None;
+    /// The kink functions at the end (`t_end`, `y_end`) of the step just accepted, which
+    /// [`Self::crossed`], [`Self::earliest_crossing`] and [`Self::advance`] compare with
+    /// their values at its start.
+    fn measure<P: OdeProblem + ?Sized>(&mut self, p: &P, t_end: f64, y_end: &[f64]) {
+        if !self.g_ref.is_empty() {
+            p.kinks(t_end, y_end, &mut self.g_end);
         }
-        p.kinks(t_end, y_end, &mut self.g_end);
+    }
+
+    /// Which kink functions crossed zero against their reference signs in the measured
+    /// step, without locating where.
+    fn crossed<P: OdeProblem + ?Sized>(&self, p: &P) -> Crossed {
         let mut crossed = Crossed::None;
         for k in 0..self.g_ref.len() {
             let (r, g0, g1) = (self.g_ref[k], self.g_start[k], self.g_end[k]);
@@ -508,7 +511,7 @@ impl Kinks {
         crossed
     }
 
-    /// After an accepted step ending at (`t_end`, `y_end`) with dense output `d`: the
+    /// After an accepted step, [measured](Self::measure), with dense output `d`: the
     /// earliest time t* in it where kink functions cross zero against their reference
     /// signs, with every function whose root lies within a hair of t* kept for
     /// [`Self::cross`]. A root at the very start of the step is ignored (the function is
@@ -518,15 +521,12 @@ impl Kinks {
     fn earliest_crossing<P: OdeProblem + ?Sized>(
         &mut self,
         p: &P,
-        t_end: f64,
-        y_end: &[f64],
         d: &dyn DenseOutput,
         y: &mut [f64],
     ) -> Option<f64> {
         if self.g_ref.is_empty() {
             return None;
         }
-        p.kinks(t_end, y_end, &mut self.g_end);
         let (g_ref, g_start, g_end) = (&self.g_ref, &self.g_start, &self.g_end);
         let (a, b) = (d.t_prev(), d.t());
         let tol = 1e-10 * (b - a) + 2.0 * f64::EPSILON * b.abs();

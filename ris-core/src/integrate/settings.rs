@@ -36,8 +36,8 @@ pub struct StepSettings {
     /// How far within its tolerance a step that ran across a mild kink
     /// ([`super::OdeProblem::kink_is_mild`]) must be for the explicit method to keep it
     /// whole instead of redoing it to end on the kink: the step is kept when its scaled
-    /// error estimate is at most this. Default [`KINK_REDO_ERROR`], 0: every step across a
-    /// kink is redone (every kink exact).
+    /// error estimate is at most this. Default [`KINK_REDO_ERROR`], 0: no step is kept,
+    /// every step across a kink is redone (every kink exact).
     pub kink_redo_error: f64,
     /// Safety factor of the step-size controller (default 0.9).
     pub safety: f64,
