@@ -1,6 +1,7 @@
 //! What `ris calibrate` (and the Python package's `ris.calibrate`) shares around the fit
 //! of [`ris_calibrate`]: each record's system, and the JSON report of a fit.
 
+use crate::error::{Error, Result};
 use ris_calibrate::{FreeResponseRecord, Problem, Report};
 use ris_core::System;
 use serde_json::{Value, json};
@@ -9,17 +10,66 @@ use std::path::PathBuf;
 /// The system a free-response record was measured on: `base`, with the record's own
 /// `# cabinets`, `# ey_m` and `# ex_m` lines first, then `cabinets` and `ey_m` where the
 /// record does not say (not validated).
+///
+/// A base that lists its cabinets one by one is the array as measured: the record's
+/// `# cabinets` must then agree with it, and an eccentricity (the record's lines or
+/// `ey_m`) or `cabinets` given for it is refused; the error names the argument or the
+/// record's line.
 pub fn record_system(
     base: &System,
     rec: &FreeResponseRecord,
     cabinets: Option<usize>,
     ey_m: Option<f64>,
-) -> System {
+) -> Result<System> {
+    if base.has_cabinet_list() {
+        return listed_record_system(base, rec, cabinets, ey_m);
+    }
     let mut sys = base.clone();
     sys.cabinets = rec.cabinets.or(cabinets).unwrap_or(sys.cabinets);
     sys.ey_m = rec.ey_m.or(ey_m).unwrap_or(sys.ey_m);
     sys.ex_m = rec.ex_m.unwrap_or(sys.ex_m);
-    sys
+    Ok(sys)
+}
+
+/// [`record_system`] for a base whose cabinets are listed one by one.
+fn listed_record_system(
+    base: &System,
+    rec: &FreeResponseRecord,
+    cabinets: Option<usize>,
+    ey_m: Option<f64>,
+) -> Result<System> {
+    let listed = |what: &str| {
+        format!(
+            "the system lists its {} cabinets one by one ([[cabinet]] tables), each with its \
+             own eccentricity; {what}",
+            base.cabinets
+        )
+    };
+    if cabinets.is_some() {
+        return Err(Error::invalid(
+            "cabinets",
+            listed("leave N to the system file"),
+        ));
+    }
+    if ey_m.is_some() {
+        return Err(Error::invalid(
+            "ey_m",
+            listed("leave e_y to the system file"),
+        ));
+    }
+    if let Some(n) = rec.cabinets.filter(|n| *n != base.cabinets) {
+        return Err(Error::invalid(
+            "record.cabinets",
+            listed(&format!("the record's '# cabinets = {n}' line disagrees")),
+        ));
+    }
+    if rec.ex_m.is_some() || rec.ey_m.is_some() {
+        return Err(Error::invalid(
+            "record.ey_m",
+            listed("remove the record's '# ex_m' and '# ey_m' lines"),
+        ));
+    }
+    Ok(base.clone())
 }
 
 /// The report of a fit as `ris calibrate` prints it: the fit's fields, the wall time (s),
@@ -42,7 +92,10 @@ pub fn report_json(
     out["systems"] = json!(
         problems
             .iter()
-            .map(|p| json!({"cabinets": p.system.cabinets, "ex_m": p.system.ex_m, "ey_m": p.system.ey_m}))
+            .map(|p| {
+                let [ex_m, ey_m] = p.system.mean_eccentricity();
+                json!({"cabinets": p.system.cabinets, "ex_m": ex_m, "ey_m": ey_m})
+            })
             .collect::<Vec<_>>()
     );
     out["input"] = json!(

@@ -100,12 +100,13 @@ impl SimReport {
         let g = model.geometry();
         let p = &result.peaks;
         let s = &result.stats;
+        let [ex_m, ey_m] = g.mean_eccentricity();
         Self {
             model: model.name().to_string(),
             method: result.method.full_name().to_string(),
             cabinets: g.cabinets,
-            ex_m: g.e[0],
-            ey_m: g.e[1],
+            ex_m,
+            ey_m,
             record: record.to_string(),
             angle_deg,
             scale,

@@ -286,3 +286,107 @@ fn a_run_past_its_step_budget_fails_naming_it() {
     assert!(!ok);
     assert!(err.contains("more than 100 steps before t = "), "{err}");
 }
+
+/// The shipped two-cabinet example with unequal cabinets.
+fn two_unequal() -> String {
+    concat!(env!("CARGO_MANIFEST_DIR"), "/data/systems/two_unequal.toml").to_string()
+}
+
+#[test]
+fn cabinets_listed_one_by_one_run_and_are_written_back() {
+    let sys = two_unequal();
+    let (ok, out, err) = ris(&["system", "--system", &sys]);
+    assert!(ok, "{err}");
+    assert_eq!(
+        out.lines().filter(|l| l.starts_with("[[cabinet]]")).count(),
+        2
+    );
+    assert!(
+        out.contains("mass_kg = 1100.0") && out.contains("ey_m = 0.15"),
+        "{out}"
+    );
+    let f = tmp("two_back.toml");
+    std::fs::write(&f, &out).unwrap();
+    let run = |system: &str| {
+        let (ok, out, err) = ris(&[
+            "simulate",
+            "--system",
+            system,
+            "--free-response",
+            "--duration",
+            "5",
+        ]);
+        assert!(ok, "{err}");
+        json(&out)
+    };
+    let (a, b) = (run(&sys), run(f.to_str().unwrap()));
+    assert_eq!(a["cabinets"], 2);
+    assert_eq!(a["d_max_m"], b["d_max_m"]);
+    // the mass-weighted mean eccentricity labels the run
+    let ey = a["ey_m"].as_f64().unwrap();
+    assert!(
+        (ey - (1100.0 * -0.2 + 400.0 * 0.15) / 1500.0).abs() < 1e-12,
+        "{ey}"
+    );
+    // the pair's unequal masses turn it
+    assert!(a["theta_max_rad"].as_f64().unwrap() > 1e-4, "{a}");
+    // at rest in the centre, ü = −ü_g whatever the masses
+    let state = format!("[{}]", ["0"; 18].join(","));
+    let (ok, out, err) = ris(&["rhs", "--system", &sys, "--state", &state, "--ag", "1.5,-2"]);
+    assert!(ok, "{err}");
+    let v: Vec<f64> = serde_json::from_str(out.trim()).unwrap();
+    assert!(
+        (v[3] + 1.5).abs() < 1e-14 && (v[4] - 2.0).abs() < 1e-14,
+        "{v:?}"
+    );
+}
+
+#[test]
+fn lists_of_n_or_eccentricity_with_listed_cabinets_are_refused() {
+    let sys = two_unequal();
+    for (flag, value) in [("--cabinets", "3"), ("--ex", "0.1"), ("--ey", "0.2")] {
+        let (ok, _, err) = ris(&["simulate", "--system", &sys, "--free-response", flag, value]);
+        assert!(
+            !ok && err.contains(flag) && err.contains("one by one"),
+            "{err}"
+        );
+        let out = tmp(&format!("refused{flag}"));
+        let (ok, _, err) = ris(&[
+            "ida",
+            "--system",
+            &sys,
+            flag,
+            value,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            !ok && err.contains(flag) && err.contains("one by one"),
+            "{err}"
+        );
+        assert!(!out.join("study.json").exists());
+    }
+    // without the lists the study keeps the array: one N, its mean eccentricity
+    let out = tmp("listed-ida");
+    let (ok, _, err) = ris(&[
+        "ida",
+        "--system",
+        &sys,
+        "--scales",
+        "0.5,1",
+        "--angles",
+        "0",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let results = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert_eq!(results.lines().count(), 3, "{results}");
+    let header: Vec<&str> = results.lines().next().unwrap().split(',').collect();
+    let row: Vec<&str> = results.lines().nth(1).unwrap().split(',').collect();
+    let col = |name: &str| row[header.iter().position(|h| *h == name).unwrap()];
+    assert_eq!(col("cabinets"), "2");
+    let ey: f64 = col("ey_m").parse().unwrap();
+    assert!((ey + 0.16 / 1.5).abs() < 1e-9, "{ey}");
+}

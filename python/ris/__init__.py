@@ -175,11 +175,16 @@ class _Progress:
             print(file=sys.stderr)
 
 
+def _opt_list(values, kind):
+    """``values`` as a list of ``kind``, or None."""
+    return None if values is None else [kind(v) for v in values]
+
+
 def ida(
     records: Optional[Sequence[Record]] = None,
-    cabinets: Sequence[int] = (1, 2, 4, 8),
-    ex: Sequence[float] = (0.0,),
-    ey: Sequence[float] = (0.0, 0.12, 0.24, 0.36),
+    cabinets: Optional[Sequence[int]] = None,
+    ex: Optional[Sequence[float]] = None,
+    ey: Optional[Sequence[float]] = None,
     angles: Sequence[float] = (0.0, 90.0),
     scales: Optional[Iterable[float]] = None,
     system: Optional[System] = None,
@@ -198,7 +203,9 @@ def ida(
     """The paper's incremental dynamic analysis, as ``ris ida`` runs it.
 
     ``records`` default to the built-in floor motion and ``scales`` to 0.05 to 1.0 by
-    0.05. With ``out`` the study writes (and resumes from) the same files as ``ris ida
+    0.05; ``cabinets``, ``ex`` and ``ey`` to the paper's 1, 2, 4, 8; 0; 0, 0.12, 0.24,
+    0.36, and for a ``system`` with its cabinets listed one by one to that array (lists
+    for it are refused). With ``out`` the study writes (and resumes from) the same files as ``ris ida
     --out``; without, it runs in a temporary directory. Ctrl-C stops it within a second,
     its finished runs kept in ``out``.
     """
@@ -209,8 +216,8 @@ def ida(
     def run(directory: str) -> Study:
         try:
             text = _native.ida(
-                recs, [int(c) for c in cabinets], [float(v) for v in ex],
-                [float(v) for v in ey], [float(v) for v in angles], grid_scales, system,
+                recs, _opt_list(cabinets, int), _opt_list(ex, float),
+                _opt_list(ey, float), [float(v) for v in angles], grid_scales, system,
                 method, float(rtol), float(atol), bool(kinks), float(kink_redo_error), model,
                 max_steps, threads,
                 directory, bool(plots and out is not None), bar,

@@ -27,6 +27,7 @@ class System:
         so: float = ...,
         lip: str = ...,
         damping_scale: float = ...,
+        cabinet: Sequence[Dict[str, float]] = ...,
         **fields: Any,
     ) -> None: ...
     @staticmethod
@@ -39,6 +40,10 @@ class System:
     def ex(self) -> float: ...
     @property
     def ey(self) -> float: ...
+    @property
+    def listed(self) -> bool: ...
+    @property
+    def cabinet_list(self) -> List[Dict[str, float]]: ...
 
 class Record:
     """A floor-motion record: times in s, accelerations in m/s^2."""
@@ -143,9 +148,9 @@ def simulate(
 ) -> Run: ...
 def ida(
     records: Optional[Sequence[Record]] = None,
-    cabinets: Sequence[int] = (1, 2, 4, 8),
-    ex: Sequence[float] = (0.0,),
-    ey: Sequence[float] = (0.0, 0.12, 0.24, 0.36),
+    cabinets: Optional[Sequence[int]] = None,
+    ex: Optional[Sequence[float]] = None,
+    ey: Optional[Sequence[float]] = None,
     angles: Sequence[float] = (0.0, 90.0),
     scales: Optional[Iterable[float]] = None,
     system: Optional[System] = None,

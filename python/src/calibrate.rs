@@ -37,7 +37,17 @@ fn problems(
         .iter()
         .map(|path| {
             let rec = FreeResponseRecord::from_file_with_cutoff(path, DEFAULT_INPUT_CUTOFF_HZ)?;
-            let sys = record_system(base, &rec, cabinets, ey);
+            let sys = record_system(base, &rec, cabinets, ey).map_err(|e| match e {
+                ris::Error::Invalid { field, message } => {
+                    let arg = match field.as_str() {
+                        "ey_m" => "ey".to_string(),
+                        "cabinets" => "cabinets".to_string(),
+                        other => format!("{}: {other}", path.display()),
+                    };
+                    value(format!("{arg}: {message}"))
+                }
+                other => value(other.to_string()),
+            })?;
             sys.validate()
                 .map_err(|e| value(format!("system for {}: {e}", path.display())))?;
             Ok(Problem::new(rec, sys, window, &given)?)

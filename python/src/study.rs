@@ -6,7 +6,7 @@ use crate::record::PyRecord;
 use crate::simulate::{choice, tolerances};
 use crate::system::PySystem;
 use pyo3::prelude::*;
-use ris::study::{Grid, Progress, Study};
+use ris::study::{ArrayLists, Grid, Progress, Study};
 use ris_core::Method;
 use ris_core::model::ModelChoice;
 use std::path::PathBuf;
@@ -115,9 +115,9 @@ fn records(recs: &[PyRef<'_, PyRecord>]) -> Result<Vec<ris_core::record::Record>
 pub fn ida(
     py: Python<'_>,
     records: Vec<PyRef<'_, PyRecord>>,
-    cabinets: Vec<usize>,
-    ex: Vec<f64>,
-    ey: Vec<f64>,
+    cabinets: Option<Vec<usize>>,
+    ex: Option<Vec<f64>>,
+    ey: Option<Vec<f64>>,
     angles: Vec<f64>,
     scales: Vec<f64>,
     system: Option<PyRef<'_, PySystem>>,
@@ -133,14 +133,23 @@ pub fn ida(
     plots: bool,
     progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<String> {
-    let grid = Grid {
+    let base = system.map(|s| s.inner.clone()).unwrap_or_default();
+    let lists = ArrayLists {
         cabinets,
         ex_m: ex,
         ey_m: ey,
+    };
+    let (cabinets, ex_m, ey_m) = lists.resolve(&base).map_err(|e| match e {
+        ris::Error::Invalid { field, message } => value(format!("{field}: {message}")),
+        other => value(other.to_string()),
+    })?;
+    let grid = Grid {
+        cabinets,
+        ex_m,
+        ey_m,
         angles_deg: angles,
         scales,
     };
-    let base = system.map(|s| s.inner.clone()).unwrap_or_default();
     let mut study = Study::new(grid, self::records(&records)?, base);
     study.options.method = choice::<Method>("method", method)?;
     study.options.step.tol = tolerances(rtol, atol)?;

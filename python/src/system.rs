@@ -25,8 +25,14 @@ pub struct PySystem {
     pub inner: System,
 }
 
-/// A Python value as JSON (numbers, strings, booleans and lists of numbers).
+/// A Python value as JSON (numbers, strings, booleans, lists of numbers, and lists of
+/// dicts of numbers for `cabinet`).
 fn to_json(v: &Bound<'_, PyAny>) -> PyResult<Value> {
+    if let Ok(tables) = v.extract::<Vec<std::collections::BTreeMap<String, f64>>>()
+        && !tables.is_empty()
+    {
+        return Ok(serde_json::to_value(tables).unwrap_or_default());
+    }
     if let Ok(b) = v.extract::<bool>() {
         return Ok(Value::Bool(b));
     }
@@ -73,6 +79,9 @@ fn slot<'a>(tree: &'a mut Value, key: &str) -> Option<&'a mut Value> {
 
 /// `tree` with the flat keyword `k` set to `v`, checked to be of the field's type.
 fn set(tree: &mut Value, k: &str, v: &Value) -> Result<()> {
+    if k == "cabinet" {
+        return set_cabinet_list(tree, v);
+    }
     let Some(s) = slot(tree, k) else {
         return Err(unknown(k));
     };
@@ -86,6 +95,22 @@ fn set(tree: &mut Value, k: &str, v: &Value) -> Result<()> {
     Ok(())
 }
 
+/// `tree` with its cabinets listed one by one (`cabinet=[{"mass_kg": ...}, ...]`, the
+/// `[[cabinet]]` tables), N from their count unless `cabinets` says otherwise.
+fn set_cabinet_list(tree: &mut Value, v: &Value) -> Result<()> {
+    let list: Vec<ris_core::Cabinet> = serde_json::from_value(v.clone()).map_err(|e| {
+        value(format!(
+            "System: cabinet: expected a list of dicts with mass_kg (and ex_m, ey_m): {e}"
+        ))
+    })?;
+    if list.is_empty() {
+        return Err(value("System: cabinet: expected at least one cabinet"));
+    }
+    tree["cabinet"] = v.clone();
+    tree["cabinets"] = Value::from(list.len());
+    Ok(())
+}
+
 /// The error of a keyword that names no field.
 fn unknown(k: &str) -> crate::error::Error {
     value(format!(
@@ -96,7 +121,19 @@ fn unknown(k: &str) -> crate::error::Error {
 /// The default system with `fields` set, validated.
 fn build(fields: &[(String, Value)]) -> Result<System> {
     let mut tree = serde_json::to_value(System::default()).map_err(|e| value(e.to_string()))?;
-    for (k, v) in fields {
+    // the cabinet list first, so that a `cabinets` given with it is checked against it
+    let (list, rest): (Vec<_>, Vec<_>) = fields.iter().partition(|(k, _)| k == "cabinet");
+    if !list.is_empty() {
+        for k in ["ex", "ey", "ex_m", "ey_m", "cabinet_mass_kg"] {
+            if rest.iter().any(|(r, _)| r == k) {
+                return Err(value(format!(
+                    "System: {k}: the cabinets are listed one by one (cabinet=[...]), each \
+                     with its own mass and eccentricity; give them there"
+                )));
+            }
+        }
+    }
+    for (k, v) in list.into_iter().chain(rest) {
         set(&mut tree, k, v)?;
     }
     let sys: System = serde_json::from_value(tree).map_err(|e| value(format!("System: {e}")))?;
@@ -141,16 +178,32 @@ impl PySystem {
         self.inner.cabinets
     }
 
-    /// e_x (m).
+    /// e_x (m): the cabinets' own, or for cabinets listed one by one their mass-weighted
+    /// mean Σ m_j e_x,j / M.
     #[getter]
     fn ex(&self) -> f64 {
-        self.inner.ex_m
+        self.inner.mean_eccentricity()[0]
     }
 
-    /// e_y (m).
+    /// e_y (m), as `ex`.
     #[getter]
     fn ey(&self) -> f64 {
-        self.inner.ey_m
+        self.inner.mean_eccentricity()[1]
+    }
+
+    /// Whether the cabinets are listed one by one (`[[cabinet]]` tables, `cabinet=[...]`).
+    #[getter]
+    fn listed(&self) -> bool {
+        self.inner.has_cabinet_list()
+    }
+
+    /// Every cabinet's mass and eccentricity, as dicts `{"mass_kg", "ex_m", "ey_m"}` from
+    /// the first plank on (a uniform array's repeated N times).
+    #[getter]
+    fn cabinet_list<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let text =
+            serde_json::to_string(&self.inner.cabinet_list()).map_err(|e| value(e.to_string()))?;
+        py.import("json")?.call_method1("loads", (text,))
     }
 
     /// Every field, nested as in the TOML file.
@@ -160,6 +213,15 @@ impl PySystem {
     }
 
     fn __repr__(&self) -> String {
+        if self.inner.has_cabinet_list() {
+            let masses: Vec<f64> = self.inner.per_cabinet.iter().map(|c| c.mass_kg).collect();
+            return format!(
+                "ris.System(cabinets={}, masses_kg={masses:?}, slope={}, lip='{}')",
+                self.inner.cabinets,
+                self.inner.bowl.slope,
+                self.inner.bowl.lip.name()
+            );
+        }
         format!(
             "ris.System(cabinets={}, ex={}, ey={}, slope={}, lip='{}')",
             self.inner.cabinets,

@@ -231,8 +231,9 @@ pub fn free_response(sys: &System, spec: &SynthSpec) -> Result<FreeResponseRecor
             (Channel::AyG, ay),
         ],
         cabinets: Some(sys.cabinets),
-        ex_m: Some(sys.ex_m),
-        ey_m: Some(sys.ey_m),
+        // a listed array's eccentricities are in its system file, not in one line
+        ex_m: (!sys.has_cabinet_list()).then_some(sys.ex_m),
+        ey_m: (!sys.has_cabinet_list()).then_some(sys.ey_m),
         // a logged input is the truth between its samples only as straight lines
         input_interpolation: (!spec.analytic_input).then_some(Interpolation::Linear),
     })

@@ -1,11 +1,12 @@
-//! The geometry and mass distribution derived from a [`System`]: bowl centres ξ_i, the
-//! weights a_1..a_4 (Eq. 6) and b_i (Eq. 8), bearing masses m_i, damping c_i (Eq. 14),
-//! the total mass M, its eccentricity e, the inertia I_O (Eq. 16), the cabinets' output
-//! points s_j and the permissible rotation θ_o (Eq. 21, as docs/model.md reads it).
+//! The geometry and mass distribution derived from a [`System`]: bowl centres ξ_i, each
+//! cabinet's weights a_1..a_4 (Eq. 6), bearing masses m_i (Eq. 8, summed over the cabinets
+//! a bearing carries), damping c_i (Eq. 14), the total mass M, its eccentricity e, the
+//! inertia I_O (Eq. 16), the cabinets' output points s_j and the permissible rotation θ_o
+//! (Eq. 21, as docs/model.md reads it).
 
 use crate::bowl::Bowl;
 use crate::error::Result;
-use crate::system::{OutputPoint, System};
+use crate::system::{Cabinet, OutputPoint, System};
 
 /// Everything the equations of motion need, derived once from a [`System`].
 ///
@@ -17,29 +18,30 @@ pub struct Geometry {
     pub cabinets: usize,
     /// n = 2(N + 1), number of bearings.
     pub bearings: usize,
-    /// m, mass of one cabinet (kg).
-    pub cabinet_mass: f64,
+    /// m_j, each cabinet's mass (kg).
+    pub cabinet_masses: Vec<f64>,
+    /// e_j, each cabinet's centre of mass from the centroid of its planks (m).
+    pub eccentricities: Vec<[f64; 2]>,
     /// l_x (m).
     pub plank_spacing: f64,
     /// l_y (m).
     pub bearing_spacing: f64,
     /// g (m/s²).
     pub gravity: f64,
-    /// (ε_x, ε_y) = (e_x/l_x, e_y/l_y).
-    pub epsilon: [f64; 2],
-    /// a_1..a_4 of Eq. (6): weights of the corners (x−,y−), (x−,y+), (x+,y−), (x+,y+).
-    pub a: [f64; 4],
+    /// a_1..a_4 of Eq. (6) for each cabinet: weights of its corners (x−,y−), (x−,y+),
+    /// (x+,y−), (x+,y+).
+    pub a: Vec<[f64; 4]>,
     /// ξ_i, bowl centres in top-frame coordinates (m).
     pub xi: Vec<[f64; 2]>,
-    /// b_i of Eq. (8).
-    pub b: Vec<f64>,
-    /// m_i = m b_i (kg).
+    /// m_i = Σ_j m_j a_{j,k} over the cabinet corners bearing i carries (kg); m b_i of
+    /// Eq. (8) for uniform cabinets.
     pub bearing_mass: Vec<f64>,
     /// c_i (N·s/m).
     pub damping: Vec<f64>,
-    /// M = N m (kg).
+    /// M = Σ_j m_j (kg).
     pub total_mass: f64,
-    /// e, the eccentricity of M about O in top-frame coordinates (m).
+    /// e = Σ_i m_i ξ_i / M, the centre of mass about O in top-frame coordinates (m); the
+    /// cabinets' common e for a uniform array.
     pub e: [f64; 2],
     /// I_O = Σ m_i |ξ_i|² (kg m²), Eq. (16).
     pub inertia_o: f64,
@@ -68,25 +70,24 @@ impl Geometry {
                 [(plank - 0.5 * n_cab as f64) * lx, y]
             })
             .collect();
-        let [ex, ey] = sys.eccentricity_ratios();
-        let a = sys.corner_weights();
-        let b = sys.bearing_weights();
-        let m = sys.cabinet_mass_kg;
-        let bearing_mass: Vec<f64> = b.iter().map(|bi| m * bi).collect();
+        let cabinets = sys.cabinet_list();
+        let a: Vec<[f64; 4]> = cabinets.iter().map(|c| sys.corner_weights(c)).collect();
+        let bearing_mass = sys.bearing_masses();
         let damping = sys.damping_coefficients(&bearing_mass);
-        let total_mass = n_cab as f64 * m;
+        let total_mass = sys.total_mass_kg();
         let inertia_o = xi
             .iter()
             .zip(&bearing_mass)
             .map(|(x, mi)| mi * (x[0] * x[0] + x[1] * x[1]))
             .sum();
-        let e = [sys.ex_m, sys.ey_m];
+        let eccentricities: Vec<[f64; 2]> = cabinets.iter().map(|c| [c.ex_m, c.ey_m]).collect();
+        let e = Self::mass_centre(sys, &cabinets, total_mass);
         let output_points = (0..n_cab)
             .map(|j| {
                 let x = (j as f64 + 0.5 - 0.5 * n_cab as f64) * lx;
                 match sys.output_point {
                     OutputPoint::Footprint => [x, 0.0],
-                    OutputPoint::CentreOfMass => [x + e[0], e[1]],
+                    OutputPoint::CentreOfMass => [x + eccentricities[j][0], eccentricities[j][1]],
                 }
             })
             .collect();
@@ -95,14 +96,13 @@ impl Geometry {
         Ok(Self {
             cabinets: n_cab,
             bearings: n,
-            cabinet_mass: m,
+            cabinet_masses: cabinets.iter().map(|c| c.mass_kg).collect(),
+            eccentricities,
             plank_spacing: lx,
             bearing_spacing: ly,
             gravity: sys.gravity_m_per_s2,
-            epsilon: [ex, ey],
             a,
             xi,
-            b,
             bearing_mass,
             damping,
             total_mass,
@@ -115,9 +115,50 @@ impl Geometry {
         })
     }
 
+    /// e = Σ_j m_j (c_j + e_j) / M, c_j = ((j + ½ − N/2) l_x, 0) the centre of cabinet j's
+    /// footprint: the uniform array's own e exactly (the c_j cancel), else the first moment
+    /// of the cabinets over M. It equals Σ_i m_i ξ_i / M, since the weights of Eq. (6) keep
+    /// each cabinet's centre of mass. e_x is summed in mirror pairs, as in the compiled
+    /// models: a row symmetric about the y axis has e_x = 0 exactly.
+    fn mass_centre(sys: &System, cabinets: &[Cabinet], total_mass: f64) -> [f64; 2] {
+        if !sys.has_cabinet_list() {
+            return [sys.ex_m, sys.ey_m];
+        }
+        let n = cabinets.len();
+        let lx = sys.plank_spacing_m;
+        let mut sx = 0.0;
+        for j in 0..n.div_ceil(2) {
+            let (c, k) = (&cabinets[j], n - 1 - j);
+            if k == j {
+                sx += c.mass_kg * c.ex_m;
+                continue;
+            }
+            let (mirror, centre) = (&cabinets[k], (j as f64 + 0.5 - 0.5 * n as f64) * lx);
+            let moments = c.mass_kg * c.ex_m + mirror.mass_kg * mirror.ex_m;
+            sx += centre * (c.mass_kg - mirror.mass_kg) + moments;
+        }
+        let sy: f64 = cabinets.iter().map(|c| c.mass_kg * c.ey_m).sum();
+        [sx / total_mass, sy / total_mass]
+    }
+
     /// 6 + 2n.
     pub fn n_states(&self) -> usize {
         crate::state::n_states(self.bearings)
+    }
+
+    /// The mass-weighted mean of the cabinets' eccentricities Σ m_j e_j / M (m): their
+    /// common e when they share one.
+    pub fn mean_eccentricity(&self) -> [f64; 2] {
+        let first = self.eccentricities[0];
+        if self.eccentricities.iter().all(|e| *e == first) {
+            return first;
+        }
+        let mut sum = [0.0; 2];
+        for (m, e) in self.cabinet_masses.iter().zip(&self.eccentricities) {
+            sum[0] += m * e[0];
+            sum[1] += m * e[1];
+        }
+        [sum[0] / self.total_mass, sum[1] / self.total_mass]
     }
 
     /// I_G = I_O − M|e|², the inertia about the centre of mass (docs/model.md, erratum to Eq. 4).
@@ -140,10 +181,11 @@ mod tests {
         let g = geom(1);
         // Section 3.1: a1 = a3 = 0.19, a2 = a4 = 0.31 for e_y = 122 mm, l_y = 1.10 m
         let ey = 0.122 / 1.10;
-        assert!((g.a[0] - (1.0 - 2.0 * ey) / 4.0).abs() < 1e-15);
-        assert!((g.a[0] - 0.19).abs() < 0.005 && (g.a[2] - 0.19).abs() < 0.005);
-        assert!((g.a[1] - 0.31).abs() < 0.005 && (g.a[3] - 0.31).abs() < 0.005);
-        assert!((g.a.iter().sum::<f64>() - 1.0).abs() < 1e-15);
+        let a = g.a[0];
+        assert!((a[0] - (1.0 - 2.0 * ey) / 4.0).abs() < 1e-15);
+        assert!((a[0] - 0.19).abs() < 0.005 && (a[2] - 0.19).abs() < 0.005);
+        assert!((a[1] - 0.31).abs() < 0.005 && (a[3] - 0.31).abs() < 0.005);
+        assert!((a.iter().sum::<f64>() - 1.0).abs() < 1e-15);
         // the matrix form of Eq. (6)
         let (ex, ey) = (0.07 / 0.57, -0.2 / 1.1);
         let mut s = System::with_cabinets(1);
@@ -159,7 +201,12 @@ mod tests {
         let v = [1.0, ex, ey, ex * ey];
         for k in 0..4 {
             let ak: f64 = (0..4).map(|c| m[k][c] * v[c]).sum::<f64>() / 4.0;
-            assert!((ak - g.a[k]).abs() < 1e-14, "a{} {ak} {}", k + 1, g.a[k]);
+            assert!(
+                (ak - g.a[0][k]).abs() < 1e-14,
+                "a{} {ak} {}",
+                k + 1,
+                g.a[0][k]
+            );
         }
     }
 
@@ -199,17 +246,15 @@ mod tests {
     fn interior_planks_carry_twice_the_load() {
         let g = geom(4);
         let n = g.bearings;
-        assert_eq!(g.b[0], g.a[0]);
-        assert_eq!(g.b[1], g.a[1]);
-        assert_eq!(g.b[n - 2], g.a[2]);
-        assert_eq!(g.b[n - 1], g.a[3]);
-        for i in 2..n - 2 {
-            let expect = if i % 2 == 0 {
-                g.a[0] + g.a[2]
-            } else {
-                g.a[1] + g.a[3]
-            };
-            assert!((g.b[i] - expect).abs() < 1e-15);
+        let (m, a) = (g.cabinet_masses[0], g.a[0]);
+        let b: Vec<f64> = g.bearing_mass.iter().map(|mi| mi / m).collect();
+        assert_eq!(b[0], a[0]);
+        assert_eq!(b[1], a[1]);
+        assert_eq!(b[n - 2], a[2]);
+        assert_eq!(b[n - 1], a[3]);
+        for (i, bi) in b.iter().enumerate().take(n - 2).skip(2) {
+            let expect = if i % 2 == 0 { a[0] + a[2] } else { a[1] + a[3] };
+            assert!((bi - expect).abs() < 1e-15);
         }
     }
 
@@ -243,6 +288,93 @@ mod tests {
                     .map(|(x, m)| m * x[c])
                     .sum();
             assert!((me / g.total_mass - g.e[c]).abs() < 1e-12);
+        }
+    }
+
+    /// Two unequal cabinets, one by one.
+    fn unequal_pair() -> System {
+        System::with_cabinet_list(vec![
+            Cabinet {
+                mass_kg: 1100.0,
+                ex_m: 0.05,
+                ey_m: -0.20,
+            },
+            Cabinet {
+                mass_kg: 400.0,
+                ex_m: -0.10,
+                ey_m: 0.15,
+            },
+        ])
+    }
+
+    #[test]
+    fn each_cabinet_loads_its_own_bearings() {
+        let s = unequal_pair();
+        let g = Geometry::new(&s).unwrap();
+        assert_eq!(g.total_mass, 1500.0);
+        let sum: f64 = g.bearing_mass.iter().sum();
+        assert!((sum - 1500.0).abs() < 1e-12);
+        // the first plank carries only cabinet 1, the last only cabinet 2, the middle both
+        let a = [
+            s.corner_weights(&s.per_cabinet[0]),
+            s.corner_weights(&s.per_cabinet[1]),
+        ];
+        assert_eq!(g.bearing_mass[0], 1100.0 * a[0][0]);
+        assert_eq!(g.bearing_mass[1], 1100.0 * a[0][1]);
+        assert_eq!(g.bearing_mass[2], 1100.0 * a[0][2] + 400.0 * a[1][0]);
+        assert_eq!(g.bearing_mass[5], 400.0 * a[1][3]);
+        // each cabinet's weights keep its own centre of mass (Eq. 6)
+        for (j, c) in s.per_cabinet.iter().enumerate() {
+            let (mut mx, mut my) = (0.0, 0.0);
+            for k in 0..4 {
+                let x = g.xi[2 * j + k];
+                mx += a[j][k] * x[0];
+                my += a[j][k] * x[1];
+            }
+            let centre = (j as f64 + 0.5 - 1.0) * s.plank_spacing_m;
+            assert!((mx - centre - c.ex_m).abs() < 1e-15 && (my - c.ey_m).abs() < 1e-15);
+        }
+        // e is the first moment of the bearing masses, I_O their second moment (Eq. 16)
+        for c in 0..2 {
+            let me: f64 = (g.xi.iter().zip(&g.bearing_mass))
+                .map(|(x, m)| m * x[c])
+                .sum();
+            assert!((me / g.total_mass - g.e[c]).abs() < 1e-15, "{c}");
+        }
+        assert!(g.inertia_g() > 0.0);
+        // damping by Eq. (14) follows each bearing's own mass
+        let law = crate::damping::DampingLaw::default();
+        for i in 0..g.bearings {
+            assert_eq!(g.damping[i], law.coefficient(g.bearing_mass[i]));
+        }
+        assert_eq!(g.cabinet_masses, vec![1100.0, 400.0]);
+        assert_eq!(g.eccentricities[1], [-0.10, 0.15]);
+    }
+
+    #[test]
+    fn equal_cabinets_one_by_one_are_the_uniform_array() {
+        for n in [1, 2, 5] {
+            let mut uniform = System::with_cabinets(n);
+            uniform.ex_m = 0.03;
+            uniform.output_point = OutputPoint::CentreOfMass;
+            let mut listed = System::with_cabinet_list(uniform.cabinet_list());
+            listed.output_point = OutputPoint::CentreOfMass;
+            let (u, l) = (
+                Geometry::new(&uniform).unwrap(),
+                Geometry::new(&listed).unwrap(),
+            );
+            assert_eq!(u.bearing_mass, l.bearing_mass);
+            assert_eq!(u.damping, l.damping);
+            assert_eq!(u.inertia_o, l.inertia_o);
+            assert_eq!(u.output_points, l.output_points);
+            for c in 0..2 {
+                assert!(
+                    (u.e[c] - l.e[c]).abs() < 1e-15,
+                    "N = {n}: {:?} {:?}",
+                    u.e,
+                    l.e
+                );
+            }
         }
     }
 

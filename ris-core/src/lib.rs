@@ -61,4 +61,4 @@ pub use nalgebra;
 /// Derives and compiles the model of an N-cabinet array (see the `ris-macros` crate).
 pub use ris_macros::ris_model;
 pub use simulate::{Method, SimOptions, SimResult, simulate};
-pub use system::System;
+pub use system::{Cabinet, System};

@@ -1,5 +1,9 @@
 //! The description of an RIS array: cabinets, masses, eccentricity, spacings, bowl and
 //! damping, read from and written to TOML. Defaults are the paper's (Section 3.1).
+//!
+//! An array is either uniform (N cabinets of one mass and eccentricity, the paper's) or
+//! described cabinet by cabinet in `[[cabinet]]` tables, each with its own mass and
+//! eccentricity.
 
 use crate::bowl::{Bowl, Lip};
 use crate::damping::{DampingLaw, DampingModel};
@@ -147,18 +151,41 @@ impl Default for BallSpec {
     }
 }
 
-/// An RIS array: N identical cabinets on N + 1 planks, two bearings per plank.
+/// One cabinet of an array described cabinet by cabinet (a `[[cabinet]]` table).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cabinet {
+    /// m_j, the cabinet's mass (kg).
+    pub mass_kg: f64,
+    /// e_x,j, its centre of mass from the centroid of its two planks (m); default 0.
+    #[serde(default)]
+    pub ex_m: f64,
+    /// e_y,j (m); default 0.
+    #[serde(default)]
+    pub ey_m: f64,
+}
+
+/// An RIS array: N cabinets on N + 1 planks, two bearings per plank.
+///
+/// The cabinets are uniform (`cabinet_mass_kg`, `ex_m`, `ey_m` for every one) unless
+/// `per_cabinet` lists them one by one; then its length is N and the three uniform fields
+/// are not used.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct System {
     /// N, the number of cabinets.
     pub cabinets: usize,
-    /// m, the mass of one cabinet (kg).
+    /// m, the mass of one cabinet (kg), when the cabinets are uniform.
     pub cabinet_mass_kg: f64,
-    /// e_x, each cabinet's centre of mass from the centroid of its two planks (m).
+    /// e_x, each cabinet's centre of mass from the centroid of its two planks (m), when the
+    /// cabinets are uniform.
     pub ex_m: f64,
-    /// e_y (m).
+    /// e_y (m), when the cabinets are uniform.
     pub ey_m: f64,
+    /// The cabinets one by one, from the first plank's end (x−) on: the `[[cabinet]]`
+    /// tables. Empty for a uniform array.
+    #[serde(rename = "cabinet", skip_serializing_if = "Vec::is_empty")]
+    pub per_cabinet: Vec<Cabinet>,
     /// l_x, plank spacing on centres (m).
     pub plank_spacing_m: f64,
     /// l_y, bearing spacing on a plank (m).
@@ -182,6 +209,7 @@ impl Default for System {
             cabinet_mass_kg: 705.0,
             ex_m: 0.0,
             ey_m: 0.122,
+            per_cabinet: Vec::new(),
             plank_spacing_m: 0.57,
             bearing_spacing_m: 1.10,
             gravity_m_per_s2: G,
@@ -204,6 +232,64 @@ impl System {
             cabinets: n,
             ..Self::default()
         }
+    }
+
+    /// The paper's system with the cabinets `cabinets`, described one by one.
+    pub fn with_cabinet_list(cabinets: Vec<Cabinet>) -> Self {
+        Self {
+            cabinets: cabinets.len(),
+            per_cabinet: cabinets,
+            ..Self::default()
+        }
+    }
+
+    /// Whether the cabinets are described one by one (`[[cabinet]]` tables).
+    pub fn has_cabinet_list(&self) -> bool {
+        !self.per_cabinet.is_empty()
+    }
+
+    /// Every cabinet's mass and eccentricity, the uniform ones repeated N times.
+    pub fn cabinet_list(&self) -> Vec<Cabinet> {
+        if self.has_cabinet_list() {
+            return self.per_cabinet.clone();
+        }
+        let uniform = Cabinet {
+            mass_kg: self.cabinet_mass_kg,
+            ex_m: self.ex_m,
+            ey_m: self.ey_m,
+        };
+        vec![uniform; self.cabinets]
+    }
+
+    /// M = Σ m_j, the cabinets' total mass (kg).
+    pub fn total_mass_kg(&self) -> f64 {
+        if self.has_cabinet_list() {
+            self.per_cabinet.iter().map(|c| c.mass_kg).sum()
+        } else {
+            self.cabinets as f64 * self.cabinet_mass_kg
+        }
+    }
+
+    /// The mass-weighted mean eccentricity Σ m_j e_j / M (m): the cabinets' common e when
+    /// they share one.
+    pub fn mean_eccentricity(&self) -> [f64; 2] {
+        if !self.has_cabinet_list() {
+            return [self.ex_m, self.ey_m];
+        }
+        let first = &self.per_cabinet[0];
+        let same = |c: &Cabinet| (c.ex_m, c.ey_m) == (first.ex_m, first.ey_m);
+        if self.per_cabinet.iter().all(same) {
+            return [first.ex_m, first.ey_m];
+        }
+        let m = self.total_mass_kg();
+        let sum = |f: fn(&Cabinet) -> f64| {
+            self.per_cabinet
+                .iter()
+                .map(|c| c.mass_kg * f(c))
+                .sum::<f64>()
+                / m
+        };
+        [sum(|c| c.ex_m), sum(|c| c.ey_m)]
     }
 
     /// n = 2(N + 1), the number of bearings.
@@ -234,24 +320,18 @@ impl System {
                 format!("need 1 to {MAX_CABINETS} cabinets, got {}", self.cabinets),
             ));
         }
-        positive("cabinet_mass_kg", self.cabinet_mass_kg)?;
         positive("plank_spacing_m", self.plank_spacing_m)?;
         positive("bearing_spacing_m", self.bearing_spacing_m)?;
         positive("gravity_m_per_s2", self.gravity_m_per_s2)?;
-        for (field, e, l) in [
-            ("ex_m", self.ex_m, self.plank_spacing_m),
-            ("ey_m", self.ey_m, self.bearing_spacing_m),
-        ] {
-            if !e.is_finite() || (e / l).abs() > 0.5 {
-                return Err(Error::invalid(
-                    field,
-                    format!(
-                        "|eccentricity| must be at most half the spacing ({:.4} m), got {e} m: \
-                         the centre of mass must lie over its planks (|ε| <= 1/2)",
-                        0.5 * l
-                    ),
-                ));
-            }
+        if self.has_cabinet_list() {
+            self.validate_cabinet_list()?;
+        } else {
+            let uniform = Cabinet {
+                mass_kg: self.cabinet_mass_kg,
+                ex_m: self.ex_m,
+                ey_m: self.ey_m,
+            };
+            self.validate_cabinet(&uniform, ["cabinet_mass_kg", "ex_m", "ey_m"])?;
         }
         let b = &self.bowl;
         positive("bowl.radius_m", b.radius_m)?;
@@ -336,17 +416,58 @@ impl System {
         self.check_damping_coefficients()
     }
 
-    /// The eccentricity ratios ε = (e_x / l_x, e_y / l_y).
-    pub fn eccentricity_ratios(&self) -> [f64; 2] {
-        [
-            self.ex_m / self.plank_spacing_m,
-            self.ey_m / self.bearing_spacing_m,
-        ]
+    /// The `[[cabinet]]` tables: one per cabinet, each valid; the error names the table
+    /// (`cabinet[2].ey_m` is the second table's `ey_m`).
+    fn validate_cabinet_list(&self) -> Result<()> {
+        if self.per_cabinet.len() != self.cabinets {
+            return Err(Error::invalid(
+                "cabinets",
+                format!(
+                    "{} [[cabinet]] tables describe N = {} cabinets, but cabinets = {}",
+                    self.per_cabinet.len(),
+                    self.per_cabinet.len(),
+                    self.cabinets
+                ),
+            ));
+        }
+        for (j, c) in self.per_cabinet.iter().enumerate() {
+            let fields = ["mass_kg", "ex_m", "ey_m"].map(|f| format!("cabinet[{}].{f}", j + 1));
+            self.validate_cabinet(c, fields.each_ref().map(String::as_str))?;
+        }
+        Ok(())
     }
 
-    /// The weights a_1…a_4 of Eq. (6): each corner's share of a cabinet's weight.
-    pub fn corner_weights(&self) -> [f64; 4] {
-        let [ex, ey] = self.eccentricity_ratios();
+    /// One cabinet's mass and eccentricity; `fields` name them in errors.
+    fn validate_cabinet(&self, c: &Cabinet, fields: [&str; 3]) -> Result<()> {
+        if !(c.mass_kg.is_finite() && c.mass_kg > 0.0) {
+            return Err(Error::invalid(
+                fields[0],
+                format!("must be a positive number, got {}", c.mass_kg),
+            ));
+        }
+        for (field, e, l) in [
+            (fields[1], c.ex_m, self.plank_spacing_m),
+            (fields[2], c.ey_m, self.bearing_spacing_m),
+        ] {
+            if !e.is_finite() || (e / l).abs() > 0.5 {
+                return Err(Error::invalid(
+                    field,
+                    format!(
+                        "|eccentricity| must be at most half the spacing ({:.4} m), got {e} m: \
+                         the centre of mass must lie over its planks (|ε| <= 1/2)",
+                        0.5 * l
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The weights a_1…a_4 of Eq. (6): each corner's share of `cabinet`'s weight, corners
+    /// (x−,y−), (x−,y+), (x+,y−), (x+,y+).
+    pub fn corner_weights(&self, cabinet: &Cabinet) -> [f64; 4] {
+        let ex = cabinet.ex_m / self.plank_spacing_m;
+        let ey = cabinet.ey_m / self.bearing_spacing_m;
         [
             (1.0 - 2.0 * ex) * (1.0 - 2.0 * ey) / 4.0,
             (1.0 - 2.0 * ex) * (1.0 + 2.0 * ey) / 4.0,
@@ -355,25 +476,30 @@ impl System {
         ]
     }
 
-    /// The weights b_i: each bearing's share of one cabinet's weight, bearings numbered plank
-    /// by plank. Cabinet j (0-based) rests on planks j (its x− corners, a_1/a_2) and j + 1
-    /// (a_3/a_4).
-    pub fn bearing_weights(&self) -> Vec<f64> {
-        let a = self.corner_weights();
-        let mut b = vec![0.0; self.bearings()];
-        for j in 0..self.cabinets {
-            b[2 * j] += a[0];
-            b[2 * j + 1] += a[1];
-            b[2 * j + 2] += a[2];
-            b[2 * j + 3] += a[3];
-        }
-        b
-    }
-
-    /// Each bearing's mass m_i = m b_i (kg).
+    /// Each bearing's mass m_i = Σ_j m_j a_{j,k} (kg), Eqs. (6) and (8): the shares of the
+    /// cabinets it carries, bearings numbered plank by plank. Cabinet j (0-based) rests on
+    /// planks j (its x− corners, a_1/a_2) and j + 1 (a_3/a_4).
+    ///
+    /// Where the cabinets a bearing carries have one mass m, that is m b_i as Eq. (8)
+    /// writes it (the weights summed, then scaled), so that equal cabinets listed one by
+    /// one give the uniform array's masses to the bit.
     pub fn bearing_masses(&self) -> Vec<f64> {
-        let m = self.cabinet_mass_kg;
-        self.bearing_weights().iter().map(|bi| m * bi).collect()
+        let mut shares: Vec<Vec<(f64, f64)>> = vec![Vec::new(); self.bearings()];
+        for (j, c) in self.cabinet_list().iter().enumerate() {
+            for (k, a) in self.corner_weights(c).iter().enumerate() {
+                shares[2 * j + k].push((c.mass_kg, *a));
+            }
+        }
+        shares
+            .iter()
+            .map(|s| {
+                if s.iter().all(|(m, _)| *m == s[0].0) {
+                    s[0].0 * s.iter().map(|(_, a)| a).sum::<f64>()
+                } else {
+                    s.iter().map(|(m, a)| m * a).sum()
+                }
+            })
+            .collect()
     }
 
     /// Each bearing's damping coefficient c_i (N·s/m) for the bearing masses `bearing_mass`
@@ -421,14 +547,27 @@ impl System {
     }
 
     /// Parses a TOML description; `name` is used in error messages.
+    ///
+    /// With `[[cabinet]]` tables, their count is N; the top-level `cabinets`,
+    /// `cabinet_mass_kg`, `ex_m` and `ey_m` must then be absent or agree with every table.
     pub fn from_toml_str(text: &str, name: &str) -> Result<Self> {
-        let sys: System = toml::from_str(text).map_err(|e| {
+        let mut sys: System = toml::from_str(text).map_err(|e| {
             let line = e
                 .span()
                 .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
                 .unwrap_or(0);
             Error::parse(name, line, "toml", e.message().trim().to_string())
         })?;
+        if sys.has_cabinet_list() {
+            let table: toml::Table = toml::from_str(text)
+                .map_err(|e| Error::parse(name, 0, "toml", e.message().trim().to_string()))?;
+            sys.agree_with_cabinet_list(&table).map_err(|e| match e {
+                Error::Invalid { field, message } => {
+                    Error::parse(name, line_of_field(text, &field), field, message)
+                }
+                other => other,
+            })?;
+        }
         sys.validate().map_err(|e| match e {
             Error::Invalid { field, message } => {
                 Error::parse(name, line_of_field(text, &field), field, message)
@@ -436,6 +575,51 @@ impl System {
             other => other,
         })?;
         Ok(sys)
+    }
+
+    /// Checks the top-level uniform fields present in `table` against the `[[cabinet]]`
+    /// tables, and sets N from the tables when `cabinets` is absent.
+    fn agree_with_cabinet_list(&mut self, table: &toml::Table) -> Result<()> {
+        let n = self.per_cabinet.len();
+        if table.contains_key("cabinets") && self.cabinets != n {
+            return Err(Error::invalid(
+                "cabinets",
+                format!(
+                    "cabinets = {} but the {n} [[cabinet]] tables describe N = {n}: \
+                     leave cabinets out or make it agree",
+                    self.cabinets
+                ),
+            ));
+        }
+        self.cabinets = n;
+        type Field = (&'static str, f64, fn(&Cabinet) -> f64, &'static str);
+        let uniform: [Field; 3] = [
+            (
+                "cabinet_mass_kg",
+                self.cabinet_mass_kg,
+                |c| c.mass_kg,
+                "mass_kg",
+            ),
+            ("ex_m", self.ex_m, |c| c.ex_m, "ex_m"),
+            ("ey_m", self.ey_m, |c| c.ey_m, "ey_m"),
+        ];
+        for (field, value, of, key) in uniform {
+            if !table.contains_key(field) {
+                continue;
+            }
+            if let Some(j) = self.per_cabinet.iter().position(|c| of(c) != value) {
+                return Err(Error::invalid(
+                    field,
+                    format!(
+                        "{field} = {value:?} disagrees with cabinet {}'s {key} = {:?}: with \
+                         [[cabinet]] tables, leave {field} out (each table gives its own)",
+                        j + 1,
+                        of(&self.per_cabinet[j])
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Reads and validates a TOML file.
@@ -459,9 +643,7 @@ impl System {
              # N cabinets stand on N + 1 planks spaced plank_spacing_m apart; each plank carries two\n\
              # bearings bearing_spacing_m apart, so there are 2(N + 1) bearings.\n\
              cabinets = {}                    # N, number of cabinets (1 to 1000)\n\
-             cabinet_mass_kg = {:?}           # m, mass of one cabinet (kg)\n\
-             ex_m = {:?}                      # e_x, each cabinet's centre of mass from the centroid of its planks (m), |e_x| <= plank_spacing_m / 2\n\
-             ey_m = {:?}                      # e_y (m), |e_y| <= bearing_spacing_m / 2\n\
+             {}\
              plank_spacing_m = {:?}           # l_x, plank spacing on centres (m)\n\
              bearing_spacing_m = {:?}         # l_y, bearing spacing on a plank (m)\n\
              gravity_m_per_s2 = {:?}          # g (m/s^2)\n\
@@ -491,9 +673,7 @@ impl System {
              mass_kg = {:?}                   # mass of one ball (kg); 0 = massless\n\
              radius_m = {:?}                  # ball radius (m)\n",
             self.cabinets,
-            self.cabinet_mass_kg,
-            self.ex_m,
-            self.ey_m,
+            self.uniform_cabinet_lines(),
             self.plank_spacing_m,
             self.bearing_spacing_m,
             self.gravity_m_per_s2,
@@ -515,7 +695,40 @@ impl System {
             self.balls.mass_kg,
             self.balls.radius_m,
         );
-        align_comments(&text)
+        align_comments(&(text + &self.cabinet_tables()))
+    }
+
+    /// The top-level lines of a uniform array's cabinets; a comment for a listed one.
+    fn uniform_cabinet_lines(&self) -> String {
+        if self.has_cabinet_list() {
+            return "# each cabinet's mass and eccentricity: the [[cabinet]] tables at the end\n"
+                .to_string();
+        }
+        format!(
+            "cabinet_mass_kg = {:?}           # m, mass of one cabinet (kg)\n\
+             ex_m = {:?}                      # e_x, each cabinet's centre of mass from the centroid of its planks (m), |e_x| <= plank_spacing_m / 2\n\
+             ey_m = {:?}                      # e_y (m), |e_y| <= bearing_spacing_m / 2\n",
+            self.cabinet_mass_kg, self.ex_m, self.ey_m
+        )
+    }
+
+    /// The `[[cabinet]]` tables of a listed array (nothing for a uniform one).
+    fn cabinet_tables(&self) -> String {
+        let mut out = String::new();
+        for (j, c) in self.per_cabinet.iter().enumerate() {
+            out.push_str(&format!(
+                "\n[[cabinet]]                      # cabinet {} of {}, from the first plank (x-) on\n\
+                 mass_kg = {:?}                   # m_j, its mass (kg)\n\
+                 ex_m = {:?}                      # e_x, its centre of mass from the centroid of its planks (m)\n\
+                 ey_m = {:?}                      # e_y (m)\n",
+                j + 1,
+                self.per_cabinet.len(),
+                c.mass_kg,
+                c.ex_m,
+                c.ey_m
+            ));
+        }
+        out
     }
 }
 
@@ -539,6 +752,9 @@ fn align_comments(text: &str) -> String {
 /// The 1-based line of `field` ("key", "table.key" or "table.sub.key") in TOML text: the
 /// key's line inside its table, else the table's header, else 0 (not in the file).
 fn line_of_field(text: &str, field: &str) -> usize {
+    if let Some(rest) = field.strip_prefix("cabinet[") {
+        return line_in_cabinet_table(text, rest);
+    }
     let (table, key) = field.rsplit_once('.').unwrap_or(("", field));
     let mut current = String::new();
     let (mut header, mut own_table) = (0, 0);
@@ -561,6 +777,35 @@ fn line_of_field(text: &str, field: &str) -> usize {
     }
     // a field that is a table ("damping.law") is at its header
     if own_table > 0 { own_table } else { header }
+}
+
+/// The line of `k].key` (from a field `cabinet[k].key`): the key in the k-th
+/// `[[cabinet]]` table, else that table's header.
+fn line_in_cabinet_table(text: &str, rest: &str) -> usize {
+    let Some((k, key)) = rest.split_once("].") else {
+        return 0;
+    };
+    let Ok(k) = k.parse::<usize>() else {
+        return 0;
+    };
+    let (mut seen, mut header) = (0, 0);
+    for (i, l) in text.lines().enumerate() {
+        let t = l.trim_start();
+        if t.starts_with('[') {
+            let inside = t.starts_with("[[") && t[2..].trim_start().starts_with("cabinet");
+            seen += usize::from(inside && t.contains("]]"));
+            if seen == k && inside && header == 0 {
+                header = i + 1;
+            } else if header > 0 {
+                break;
+            }
+            continue;
+        }
+        if header > 0 && t.split('=').next().unwrap_or("").trim().trim_matches('"') == key {
+            return i + 1;
+        }
+    }
+    header
 }
 
 #[cfg(test)]
@@ -587,6 +832,68 @@ mod tests {
             System::from_toml_str(&d.to_toml_commented(), "d").unwrap(),
             d
         );
+    }
+
+    const TWO_UNEQUAL: &str = "[[cabinet]]\nmass_kg = 1100.0\nex_m = 0.05\ney_m = -0.2\n\n\
+                               [[cabinet]]\nmass_kg = 400.0\ney_m = 0.15\n";
+
+    #[test]
+    fn cabinet_tables_set_n_and_each_cabinet() {
+        let s = System::from_toml_str(TWO_UNEQUAL, "t").unwrap();
+        assert_eq!(s.cabinets, 2);
+        assert!(s.has_cabinet_list());
+        assert_eq!(s.per_cabinet[1].ex_m, 0.0, "e_x defaults to 0");
+        assert_eq!(s.total_mass_kg(), 1500.0);
+        let [ex, ey] = s.mean_eccentricity();
+        assert!((ex - 1100.0 * 0.05 / 1500.0).abs() < 1e-15);
+        assert!((ey - (1100.0 * -0.2 + 400.0 * 0.15) / 1500.0).abs() < 1e-15);
+        // written back as tables, and read back the same
+        let text = s.to_toml_commented();
+        let tables = text.lines().filter(|l| l.starts_with("[[cabinet]]"));
+        assert_eq!(tables.count(), 2);
+        assert!(!text.contains("cabinet_mass_kg ="), "{text}");
+        assert_eq!(System::from_toml_str(&text, "back").unwrap(), s);
+        // top-level fields that agree are accepted
+        let agreeing = format!("cabinets = 2\n{TWO_UNEQUAL}");
+        assert_eq!(System::from_toml_str(&agreeing, "t").unwrap(), s);
+        let equal =
+            "cabinet_mass_kg = 700.0\n[[cabinet]]\nmass_kg = 700.0\n[[cabinet]]\nmass_kg = 700.0\n";
+        assert_eq!(System::from_toml_str(equal, "t").unwrap().cabinets, 2);
+    }
+
+    #[test]
+    fn cabinet_tables_that_disagree_are_errors_naming_line_and_field() {
+        let err = |text: &str| {
+            System::from_toml_str(text, "s.toml")
+                .unwrap_err()
+                .to_string()
+        };
+        let e = err(&format!("cabinets = 3\n{TWO_UNEQUAL}"));
+        assert!(e.starts_with("s.toml:1: cabinets:"), "{e}");
+        assert!(e.contains("describe N = 2"), "{e}");
+        let e = err(&format!("\ncabinet_mass_kg = 1100.0\n{TWO_UNEQUAL}"));
+        assert!(e.starts_with("s.toml:2: cabinet_mass_kg:"), "{e}");
+        assert!(e.contains("cabinet 2's mass_kg = 400.0"), "{e}");
+        let e = err(&format!("ey_m = -0.2\n{TWO_UNEQUAL}"));
+        assert!(e.starts_with("s.toml:1: ey_m:"), "{e}");
+        // a bad value in a table names the table and its line
+        let bad = TWO_UNEQUAL.replace("ey_m = 0.15", "ey_m = 0.6");
+        let e = err(&bad);
+        assert!(e.starts_with("s.toml:8: cabinet[2].ey_m:"), "{e}");
+        let bad = TWO_UNEQUAL.replace("mass_kg = 1100.0", "mass_kg = -5.0");
+        assert!(
+            err(&bad).starts_with("s.toml:2: cabinet[1].mass_kg:"),
+            "{}",
+            err(&bad)
+        );
+        let e = err("[[cabinet]]\nmass_kg = 1.0\nbogus = 2\n");
+        assert!(e.contains("s.toml:3") && e.contains("bogus"), "{e}");
+        let e = err("[[cabinet]]\nex_m = 0.1\n");
+        assert!(e.contains("mass_kg"), "{e}");
+        // a program's system is checked the same way
+        let mut s = System::from_toml_str(TWO_UNEQUAL, "t").unwrap();
+        s.cabinets = 5;
+        assert!(s.validate().unwrap_err().to_string().contains("cabinets"));
     }
 
     #[test]

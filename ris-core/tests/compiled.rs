@@ -9,7 +9,7 @@ use ris_core::nalgebra::DMatrix;
 use ris_core::record::{Excitation, TablePulse};
 use ris_core::response::bearing_displacement_vector;
 use ris_core::system::LipKind;
-use ris_core::{GenericModel, Model, SimOptions, System, simulate};
+use ris_core::{Cabinet, GenericModel, Model, SimOptions, System, simulate};
 
 struct Rng(u64);
 impl Rng {
@@ -60,6 +60,21 @@ fn random_state(m: &dyn Model, rng: &mut Rng, region: Where) -> Vec<f64> {
     x
 }
 
+/// `n` cabinets of unequal masses (400 to 1 100 kg) and eccentricities, listed one by one.
+fn unequal(n: usize, shift: usize) -> System {
+    let cabinets = (0..n)
+        .map(|j| {
+            let k = (7 * j + 3 * shift) % 8;
+            Cabinet {
+                mass_kg: 400.0 + 100.0 * k as f64,
+                ex_m: 0.06 * (k as f64 - 3.5),
+                ey_m: 0.12 * ((5 * j + shift) % 8) as f64 - 0.42,
+            }
+        })
+        .collect();
+    System::with_cabinet_list(cabinets)
+}
+
 fn systems(n: usize) -> Vec<System> {
     let mut out = Vec::new();
     for (ex, ey) in [(0.0, 0.0), (0.0, 0.122), (0.05, -0.2), (-0.14, 0.36)] {
@@ -70,6 +85,15 @@ fn systems(n: usize) -> Vec<System> {
             s.bowl.lip = lip;
             out.push(s);
         }
+    }
+    for (shift, lip) in [
+        (0, LipKind::Linear),
+        (1, LipKind::Hertz),
+        (2, LipKind::Linear),
+    ] {
+        let mut s = unequal(n, shift);
+        s.bowl.lip = lip;
+        out.push(s);
     }
     out
 }
@@ -220,7 +244,9 @@ fn agree_on_jacobian<M: Model>(make: fn(&System) -> ris_core::Result<M>, n: usiz
                     fast.rhs(&xm, ag, &mut fm);
                     for i in 0..dim {
                         let fd = (fp[i] - fm[i]) / (2.0 * h);
-                        let tol = 1e-6 * col + 1e-12 * scale;
+                        // truncation, and the rounding of f itself over 2h
+                        let rounding = 4.0 * f64::EPSILON * fp[i].abs().max(fm[i].abs()) / h;
+                        let tol = 1e-6 * col + 1e-12 * scale + rounding;
                         assert!(
                             (fd - jf[(i, j)]).abs() <= tol,
                             "N={n} {region:?} ({i},{j}): {} vs FD {fd}",
@@ -254,8 +280,16 @@ fn compiled_jacobian_agrees_with_duals_and_differences() {
 #[test]
 fn parameter_jacobian_agrees_with_differences() {
     let mut rng = Rng(99);
-    for lip in [LipKind::Linear, LipKind::Hertz] {
-        let mut sys = System::with_cabinets(2);
+    for (lip, listed) in [
+        (LipKind::Linear, false),
+        (LipKind::Hertz, false),
+        (LipKind::Linear, true),
+    ] {
+        let mut sys = if listed {
+            unequal(2, 1)
+        } else {
+            System::with_cabinets(2)
+        };
         sys.bowl.lip = lip;
         sys.ex_m = 0.03;
         let model = Compiled2::new(&sys).unwrap();
@@ -329,8 +363,10 @@ fn whole_simulations_agree_to_the_integrators_tolerance() {
     // accelerations from each model's own rhs at the samples (the interpolant's derivative
     // would compare the two runs' interpolation errors)
     opts.peak_sampling = ris_core::response::PeakSampling::Model;
-    for n in [1, 2, 4, 8] {
-        let sys = System::with_cabinets(n);
+    for (n, sys) in [1, 2, 4, 8]
+        .into_iter()
+        .flat_map(|n| [(n, System::with_cabinets(n)), (n, unequal(n, 1))])
+    {
         let generic = GenericModel::new(&sys).unwrap();
         let a = simulate(&generic, &pulse, &opts, &mut NoObserver).unwrap();
         let b = match n {

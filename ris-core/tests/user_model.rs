@@ -22,7 +22,7 @@ fn a_model_generated_outside_ris_core_compiles_and_runs() {
     assert_eq!(Array3::N_STATES, 6 + 4 * (3 + 1));
     assert_eq!(model.n_states(), Array3::N_STATES);
     assert!(!Array3::JACOBIAN_SPARSITY.is_empty());
-    assert!(Array3::PARAMETERS.contains(&"m"));
+    assert!(Array3::PARAMETERS.contains(&"m3") && Array3::PARAMETERS.contains(&"ey3"));
 
     // at rest in the bowl centres nothing moves
     let x = [0.0; Array3::N_STATES];

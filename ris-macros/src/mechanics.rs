@@ -2,9 +2,16 @@
 //!
 //! Generalised coordinates q = (u_x, u_y, θ, r_1, …, r_n). The energies are built as
 //! expressions: the kinetic energy T of Eqs. (3)-(4) (with I_G = I_O − M|e|², the
-//! erratum to Eq. 4 in docs/model.md), the potential energy V of Eqs. (1) and (5)-(7) with the weights
-//! of Eq. (6), and the Rayleigh function F = ½ Σ c_i |ṙ_i|² of the ball damping. The
-//! rolling constraint, Eq. (2), is ṙ_i = B_i(q) ṗ with ṗ = (u̇_x, u̇_y, θ̇).
+//! erratum to Eq. 4 in docs/model.md), the potential energy V of Eqs. (1) and (5)-(7) with
+//! each cabinet's own mass m_j and weights of Eq. (6), and the Rayleigh function
+//! F = ½ Σ c_i |ṙ_i|² of the ball damping. The rolling constraint, Eq. (2), is
+//! ṙ_i = B_i(q) ṗ with ṗ = (u̇_x, u̇_y, θ̇).
+//!
+//! T is written in the platform's mass M, first moment S = M e and inertia I_O, as
+//! ½ M |v|² + θ̇ v·(D R_θ S) + ½ I_O θ̇² with v = v_g + u̇ (the same T: |R_θ e| = |e|); these
+//! three enter as symbols while Lagrange's equations are expanded, and their values from
+//! the cabinets (Eqs. 8 and 16, parameter-only expressions computed once per model) are
+//! substituted after, so that expansion never multiplies out their sums over the cabinets.
 //!
 //! Lagrange's equations with multipliers, E_k = d/dt ∂T/∂q̇_k − ∂T/∂q_k + ∂V/∂q_k +
 //! ∂F/∂q̇_k = Σ_i λ_i·A_ik with A = [−B, I], give E_r = λ for the balls and E_p = −Bᵀλ for
@@ -37,8 +44,8 @@ pub struct Symbols {
     pub q: Vec<Id>,
     /// Floor acceleration ü_g.
     pub ag: [Id; 2],
-    /// Run-time parameters that enter the expressions directly: m, g, e_x, e_y, l_x, l_y,
-    /// c_1..c_n, and with ball inertia m_b, ρ_b.
+    /// Run-time parameters that enter the expressions directly: g, l_x, l_y, each cabinet's
+    /// m_j, e_x,j, e_y,j, then c_1..c_n, and with ball inertia m_b, ρ_b.
     pub params: Vec<Id>,
     /// The bowl parameters (R, s, r_o, lip stiffness), which enter only through primitives.
     pub bowl: [Id; 4],
@@ -74,7 +81,7 @@ pub struct Derived {
 /// The equations of motion as the platform's terms plus, for each bearing, one template
 /// evaluated at that bearing's lane values: A = A_p + Σ_i A_b(i), b = b_p + Σ_i b_b(i). The
 /// template is derived like the whole array, for one bearing whose geometry ξ, weight
-/// W = m g b and damping c are symbols, so that generated code can evaluate it for several
+/// W = m_i g and damping c are symbols, so that generated code can evaluate it for several
 /// bearings at once (SIMD lanes).
 #[derive(Clone, Debug)]
 pub struct Template {
@@ -172,8 +179,12 @@ struct Array {
     coords: Coords,
     /// The run-time parameters in `params`' order.
     params: Vec<Id>,
-    /// m, g, e_x, e_y, l_x, l_y.
-    platform: [Id; 6],
+    /// g, l_x, l_y.
+    platform: [Id; 3],
+    /// Each cabinet's m_j, e_x,j, e_y,j.
+    cabinet: Vec<[Id; 3]>,
+    /// M, S = (S_x, S_y) and I_O as symbols, for the kinetic energy (see the module's doc).
+    inertia: [Id; 4],
     /// c_i.
     damping: Vec<Id>,
     /// m_b, ρ_b with ball inertia.
@@ -211,11 +222,22 @@ impl Array {
         let ag = [g.symbol("agx"), g.symbol("agy")];
         // the run-time parameters in the order of `params` (see `crate::parameters`)
         let platform = parameters::PLATFORM.map(|(symbol, _)| g.param_symbol(symbol));
+        let cabinet: Vec<[Id; 3]> = (1..=n_cab)
+            .map(|j| [0, 1, 2].map(|k| g.param_symbol(&parameters::cabinet_symbol(j, k))))
+            .collect();
         let damping: Vec<Id> = (1..=n)
             .map(|i| g.param_symbol(&parameters::damping_symbol(i)))
             .collect();
         let mut params = platform.to_vec();
+        params.extend(cabinet.iter().flatten());
         params.extend(&damping);
+        let inertia = [
+            "total_mass",
+            "first_moment_x",
+            "first_moment_y",
+            "inertia_o",
+        ]
+        .map(|name| g.param_symbol(name));
         let ball = opts.ball_inertia.then(|| {
             let [mb, rb] = parameters::BALL.map(|(symbol, _)| g.param_symbol(symbol));
             params.extend([mb, rb]);
@@ -225,7 +247,7 @@ impl Array {
         let th = q[2];
         let sc = (g.sin(th), g.cos(th));
         let half = g.cst(0.5);
-        let [lx, ly] = [platform[4], platform[5]];
+        let [_, lx, ly] = platform;
         let xi: Vec<V2> = (0..n)
             .map(|i| {
                 let plank = (i / 2) as f64 - 0.5 * n_cab as f64;
@@ -242,6 +264,8 @@ impl Array {
             coords,
             params,
             platform,
+            cabinet,
+            inertia,
             damping,
             ball,
             bowl,
@@ -263,10 +287,11 @@ impl Array {
         ([qd[0], qd[1]], qd[2])
     }
 
-    /// The corner weights a_k of Eq. (6), (x−,y−), (x−,y+), (x+,y−), (x+,y+): how a
-    /// cabinet's weight is shared among the four bearings under it.
-    fn weights(&self, g: &mut Graph) -> [Id; 4] {
-        let [_, _, ex, ey, lx, ly] = self.platform;
+    /// The corner weights a_{j,k} of Eq. (6), (x−,y−), (x−,y+), (x+,y−), (x+,y+): how
+    /// cabinet j's weight is shared among the four bearings under it.
+    fn weights(&self, g: &mut Graph, j: usize) -> [Id; 4] {
+        let [_, lx, ly] = self.platform;
+        let [_, ex, ey] = self.cabinet[j];
         let two = g.cst(2.0);
         let epsx = g.div(ex, lx);
         let epsy = g.div(ey, ly);
@@ -286,9 +311,21 @@ impl Array {
         ]
     }
 
-    /// V, Eqs. (1) and (5)-(7), given the contacts q_i and the weights.
-    fn potential(&self, g: &mut Graph, qv: &[V2], a: [Id; 4]) -> Id {
-        let [m, grav, ..] = self.platform;
+    /// Each bearing's mass m_i = Σ m_j a_{j,k} over the cabinet corners it carries
+    /// (Eqs. 6 and 8), given every cabinet's weights `a`.
+    fn bearing_masses(&self, g: &mut Graph, a: &[[Id; 4]]) -> Vec<Id> {
+        let mut shares: Vec<Vec<Id>> = vec![Vec::new(); self.n];
+        for (j, aj) in a.iter().enumerate() {
+            for k in 0..4 {
+                shares[2 * j + k].push(g.mul2(self.cabinet[j][0], aj[k]));
+            }
+        }
+        shares.into_iter().map(|s| g.add(s)).collect()
+    }
+
+    /// V, Eqs. (1) and (5)-(7), given the contacts q_i and every cabinet's weights.
+    fn potential(&self, g: &mut Graph, qv: &[V2], a: &[[Id; 4]]) -> Id {
+        let grav = self.platform[0];
         let height: Vec<Id> = (0..self.n)
             .map(|i| {
                 let r2 = dot(g, self.r[i], self.r[i]);
@@ -298,12 +335,12 @@ impl Array {
                 g.add2(hr, hq)
             })
             .collect();
-        let mg = g.mul2(m, grav);
         let mut v_terms = Vec::new();
-        for j in 0..self.cabinets {
+        for (j, aj) in a.iter().enumerate() {
             // cabinet j rests on bearings 2j..2j+3 (0-based)
-            let terms: Vec<Id> = (0..4).map(|k| g.mul2(a[k], height[2 * j + k])).collect();
+            let terms: Vec<Id> = (0..4).map(|k| g.mul2(aj[k], height[2 * j + k])).collect();
             let hj = g.add(terms);
+            let mg = g.mul2(self.cabinet[j][0], grav);
             v_terms.push(g.mul2(mg, hj));
         }
         if let Some((mb, _)) = self.ball {
@@ -316,38 +353,64 @@ impl Array {
         g.add(v_terms)
     }
 
-    /// The platform's kinetic energy, Eqs. (3)-(4) and (16): its translation and its
-    /// rotation.
-    fn platform_kinetic(&self, g: &mut Graph, a: [Id; 4]) -> [Id; 2] {
-        let [m, _, ex, ey, ..] = self.platform;
-        let big_m = g.scale(self.cabinets as f64, m);
-        let mut io_terms = Vec::new();
-        for j in 0..self.cabinets {
-            for k in 0..4 {
-                let x = self.xi[2 * j + k];
-                let x2 = dot(g, x, x);
-                io_terms.push(g.mul(vec![m, a[k], x2]));
-            }
-        }
-        let inertia_o = g.add(io_terms);
-        let e2 = dot(g, [ex, ey], [ex, ey]);
-        let me2 = g.mul2(big_m, e2);
-        let inertia_g = g.sub(inertia_o, me2);
-        let re = rotate(g, self.sc, [ex, ey]);
-        let dre = [g.neg(re[1]), re[0]];
+    /// The platform's kinetic energy, Eqs. (3)-(4): ½ M |v|² + θ̇ v·(D R_θ S) and ½ I_O θ̇²,
+    /// v = v_g + u̇, in the symbols M, S, I_O.
+    fn platform_kinetic(&self, g: &mut Graph) -> [Id; 2] {
+        let [big_m, sx, sy, inertia_o] = self.inertia;
+        let rs = rotate(g, self.sc, [sx, sy]);
+        let drs = [g.neg(rs[1]), rs[0]];
         let ([vx, vy], om) = self.platform_rates();
         let vg = self.coords.vg;
-        let omd = [g.mul2(om, dre[0]), g.mul2(om, dre[1])];
-        let v_g = [
-            g.add(vec![vg[0], vx, omd[0]]),
-            g.add(vec![vg[1], vy, omd[1]]),
-        ];
-        let vg2 = dot(g, v_g, v_g);
+        let v = [g.add2(vg[0], vx), g.add2(vg[1], vy)];
+        let v2 = dot(g, v, v);
+        let v_drs = dot(g, v, drs);
         let om2 = g.mul2(om, om);
         let half = self.half;
-        let t1 = g.mul(vec![half, big_m, vg2]);
-        let t2 = g.mul(vec![half, inertia_g, om2]);
+        let translation = g.mul(vec![half, big_m, v2]);
+        let coupling = g.mul2(om, v_drs);
+        let t1 = g.add2(translation, coupling);
+        let t2 = g.mul(vec![half, inertia_o, om2]);
         [t1, t2]
+    }
+
+    /// The values of the symbols M, S_x, S_y, I_O from the cabinets: M = Σ m_j,
+    /// S = Σ_j m_j (c_j + e_j) = Σ_i m_i ξ_i (c_j the centre of cabinet j's footprint) and
+    /// I_O = Σ_i m_i |ξ_i|² (Eq. 16), from the bearing masses `mi`.
+    ///
+    /// S_x is summed in mirror pairs, c_j (m_j − m_{N−1−j}) + (m_j e_x,j + m_{N−1−j} e_x,N−1−j)
+    /// (since c_{N−1−j} = −c_j), so that a row symmetric about the y axis has S_x = 0
+    /// exactly and a symmetric loading stays exactly symmetric.
+    fn inertia_values(&self, g: &mut Graph, mi: &[Id]) -> HashMap<Id, Id> {
+        let masses: Vec<Id> = self.cabinet.iter().map(|c| c[0]).collect();
+        let big_m = g.add(masses);
+        let lx = self.platform[1];
+        let n = self.cabinets;
+        let mut sx = Vec::new();
+        for j in 0..n.div_ceil(2) {
+            let [m, ex, _] = self.cabinet[j];
+            let own = g.mul2(m, ex);
+            if j == n - 1 - j {
+                sx.push(own);
+                continue;
+            }
+            let [mirror_m, mirror_ex, _] = self.cabinet[n - 1 - j];
+            let centre = g.scale(j as f64 + 0.5 - 0.5 * n as f64, lx);
+            let difference = g.sub(m, mirror_m);
+            let mirror = g.mul2(mirror_m, mirror_ex);
+            let moments = g.add2(own, mirror);
+            let offset = g.mul2(centre, difference);
+            sx.push(g.add2(offset, moments));
+        }
+        let sy: Vec<Id> = (self.cabinet.iter())
+            .map(|[m, _, ey]| g.mul2(*m, *ey))
+            .collect();
+        let mut io = Vec::new();
+        for (m, x) in mi.iter().zip(&self.xi) {
+            let x2 = dot(g, *x, *x);
+            io.push(g.mul2(*m, x2));
+        }
+        let values = [big_m, g.add(sx), g.add(sy), g.add(io)];
+        self.inertia.into_iter().zip(values).collect()
     }
 
     /// The balls' rates ṙ_i (free, before the constraint).
@@ -389,9 +452,10 @@ pub fn derive(opts: Options) -> Derived {
     let qv: Vec<V2> = (0..arr.n)
         .map(|i| contact(&mut g, arr.sc, arr.u(), arr.xi[i], arr.r[i]))
         .collect();
-    let a = arr.weights(&mut g);
-    let potential = arr.potential(&mut g, &qv, a);
-    let [t1, t2] = arr.platform_kinetic(&mut g, a);
+    let a: Vec<[Id; 4]> = (0..arr.cabinets).map(|j| arr.weights(&mut g, j)).collect();
+    let bearing_mass = arr.bearing_masses(&mut g, &a);
+    let potential = arr.potential(&mut g, &qv, &a);
+    let [t1, t2] = arr.platform_kinetic(&mut g);
     let ball_kinetic = arr.ball_kinetic(&mut g);
     let kinetic_full = g.add([t1, t2].into_iter().chain(ball_kinetic).collect());
     let rayleigh = arr.rayleigh(&mut g);
@@ -420,9 +484,13 @@ pub fn derive(opts: Options) -> Derived {
     let mut energy_map = rate_map;
     energy_map.insert(arr.coords.vg[0], zero);
     energy_map.insert(arr.coords.vg[1], zero);
+    let inertia = arr.inertia_values(&mut g, &bearing_mass);
+    energy_map.extend(&inertia);
     let kinetic = g.subst(kinetic_full, &energy_map);
+    let mass = mass.map(|row| row.map(|e| g.subst(e, &inertia)));
+    let forcing = forcing.map(|e| g.subst(e, &inertia));
     let platform_t = g.add(vec![t1, t2]);
-    let template = template(&mut g, &arr, platform_t, a);
+    let template = template(&mut g, &arr, platform_t, &bearing_mass, &inertia);
     let q = &arr.coords.q;
     let qd = &arr.coords.qd;
     let mut state = vec![q[0], q[1], q[2], qd[0], qd[1], qd[2]];
@@ -450,8 +518,14 @@ pub fn derive(opts: Options) -> Derived {
 /// The same equations split into the platform's terms (from its kinetic energy
 /// `platform_t`) and one bearing's, that bearing's geometry, weight and damping symbols
 /// (Lagrange's equations are linear in L, and T, V, F and the constraints are sums over
-/// the bearings); `a` are the corner weights.
-fn template(g: &mut Graph, arr: &Array, platform_t: Id, a: [Id; 4]) -> Template {
+/// the bearings); `bearing_mass` are the m_i, `inertia` the values of M, S, I_O.
+fn template(
+    g: &mut Graph,
+    arr: &Array,
+    platform_t: Id,
+    bearing_mass: &[Id],
+    inertia: &HashMap<Id, Id>,
+) -> Template {
     let c = &arr.coords;
     let (q, qd, qdd) = (&c.q, &c.qd, &c.qdd);
     let zero = g.zero();
@@ -464,6 +538,8 @@ fn template(g: &mut Graph, arr: &Array, platform_t: Id, a: [Id; 4]) -> Template 
     };
     let (platform_mass, platform_forcing, _) =
         reduce(g, &platform_coords, platform_t, zero, zero, &[]);
+    let platform_mass = platform_mass.map(|row| row.map(|e| g.subst(e, inertia)));
+    let platform_forcing = platform_forcing.map(|e| g.subst(e, inertia));
     let tr = [g.symbol("tr_x"), g.symbol("tr_y")];
     let trd = [g.symbol("tr_x_d"), g.symbol("tr_y_d")];
     let trdd = [g.symbol("tr_x_dd"), g.symbol("tr_y_dd")];
@@ -483,7 +559,7 @@ fn template(g: &mut Graph, arr: &Array, platform_t: Id, a: [Id; 4]) -> Template 
     let mut tv_terms = vec![g.mul2(lane[2], th_sum)];
     let mut tt_terms = Vec::new();
     if let Some((mb, rb)) = arr.ball {
-        tv_terms.push(g.mul(vec![mb, arr.platform[1], thr]));
+        tv_terms.push(g.mul(vec![mb, arr.platform[0], thr]));
         tt_terms.extend(ball_kinetic(g, c.vg, trd, (mb, rb), arr.half));
     }
     let tv = g.add(tv_terms);
@@ -507,25 +583,17 @@ fn template(g: &mut Graph, arr: &Array, platform_t: Id, a: [Id; 4]) -> Template 
         rates: trate,
         r: tr,
         lane,
-        lane_values: lane_values(g, arr, a),
+        lane_values: lane_values(g, arr, bearing_mass),
     }
 }
 
-/// Each bearing's lane values: ξ_i, W_i = m g b_i (b_i the sum of the weights of Eq. 6 of
-/// the cabinets it carries), c_i.
-fn lane_values(g: &mut Graph, arr: &Array, a: [Id; 4]) -> Vec<[Id; 4]> {
-    let mut weights: Vec<Vec<Id>> = vec![Vec::new(); arr.n];
-    for j in 0..arr.cabinets {
-        for k in 0..4 {
-            weights[2 * j + k].push(a[k]);
-        }
-    }
-    let [m, grav, ..] = arr.platform;
-    let mg = g.mul2(m, grav);
+/// Each bearing's lane values: ξ_i, W_i = m_i g (m_i the shares of Eq. 6 of the cabinets
+/// it carries), c_i.
+fn lane_values(g: &mut Graph, arr: &Array, bearing_mass: &[Id]) -> Vec<[Id; 4]> {
+    let grav = arr.platform[0];
     (0..arr.n)
         .map(|i| {
-            let b = g.add(weights[i].clone());
-            let w = g.mul2(mg, b);
+            let w = g.mul2(bearing_mass[i], grav);
             [arr.xi[i][0], arr.xi[i][1], w, arr.damping[i]]
         })
         .collect()
@@ -707,23 +775,26 @@ mod tests {
         }
     }
 
-    /// Eq. (11) evaluated directly, as in the paper.
+    /// Eq. (11) evaluated directly, as in the paper, with each cabinet's own mass and
+    /// eccentricity: `p` in the layout of `params`.
     fn eq11(nc: usize, x: &[f64], ag: [f64; 2], p: &[f64]) -> [f64; 3] {
         let n = 2 * (nc + 1);
-        let (m, grav, ex, ey, lx, ly) = (p[0], p[1], p[2], p[3], p[4], p[5]);
-        let (epx, epy) = (ex / lx, ey / ly);
-        let a = [
-            (1.0 - 2.0 * epx) * (1.0 - 2.0 * epy) / 4.0,
-            (1.0 - 2.0 * epx) * (1.0 + 2.0 * epy) / 4.0,
-            (1.0 + 2.0 * epx) * (1.0 - 2.0 * epy) / 4.0,
-            (1.0 + 2.0 * epx) * (1.0 + 2.0 * epy) / 4.0,
-        ];
-        let mut b = vec![0.0; n];
+        let (grav, lx, ly) = (p[0], p[1], p[2]);
+        let mut mi = vec![0.0; n];
         for j in 0..nc {
+            let (m, ex, ey) = (p[3 + 3 * j], p[4 + 3 * j], p[5 + 3 * j]);
+            let (epx, epy) = (ex / lx, ey / ly);
+            let a = [
+                (1.0 - 2.0 * epx) * (1.0 - 2.0 * epy) / 4.0,
+                (1.0 - 2.0 * epx) * (1.0 + 2.0 * epy) / 4.0,
+                (1.0 + 2.0 * epx) * (1.0 - 2.0 * epy) / 4.0,
+                (1.0 + 2.0 * epx) * (1.0 + 2.0 * epy) / 4.0,
+            ];
             for k in 0..4 {
-                b[2 * j + k] += a[k];
+                mi[2 * j + k] += m * a[k];
             }
         }
+        let damping = &p[3 + 3 * nc..];
         let xi: Vec<[f64; 2]> = (0..n)
             .map(|i| {
                 [
@@ -732,15 +803,16 @@ mod tests {
                 ]
             })
             .collect();
-        let big_m = nc as f64 * m;
+        let big_m: f64 = (0..nc).map(|j| p[3 + 3 * j]).sum();
         let io: f64 = (0..n)
-            .map(|i| m * b[i] * (xi[i][0].powi(2) + xi[i][1].powi(2)))
+            .map(|i| mi[i] * (xi[i][0].powi(2) + xi[i][1].powi(2)))
             .sum();
+        let ex = (0..n).map(|i| mi[i] * xi[i][0]).sum::<f64>() / big_m;
+        let ey = (0..n).map(|i| mi[i] * xi[i][1]).sum::<f64>() / big_m;
         let (s, c) = x[2].sin_cos();
         let re = [c * ex - s * ey, s * ex + c * ey];
         let d = [-re[1], re[0]];
         let om = x[5];
-        let bw = [0.127, 0.095, 0.09, 100.0];
         let mut rhs = [
             big_m * om * om * re[0] - big_m * ag[0],
             big_m * om * om * re[1] - big_m * ag[1],
@@ -754,12 +826,13 @@ mod tests {
                 x[0] + c * xi[i][0] - s * xi[i][1] - xi[i][0] - r[0],
                 x[1] + s * xi[i][0] + c * xi[i][1] - xi[i][1] - r[1],
             ];
+            let bw = [0.127, 0.095, 0.09, 100.0];
             let kr = PaperBowl.prim(Prim::K, r[0] * r[0] + r[1] * r[1], bw);
             let kq = PaperBowl.prim(Prim::K, qv[0] * qv[0] + qv[1] * qv[1], bw);
-            let wgt = m * b[i] * grav;
+            let wgt = mi[i] * grav;
             let f = [
-                p[6 + i] * rd[0] + wgt * (kr * r[0] + kq * qv[0]),
-                p[6 + i] * rd[1] + wgt * (kr * r[1] + kq * qv[1]),
+                damping[i] * rd[0] + wgt * (kr * r[0] + kq * qv[0]),
+                damping[i] * rd[1] + wgt * (kr * r[1] + kq * qv[1]),
             ];
             rhs[0] -= 0.5 * f[0];
             rhs[1] -= 0.5 * f[1];
@@ -770,22 +843,18 @@ mod tests {
             [0.0, big_m, big_m * d[1]],
             [big_m * d[0], big_m * d[1], io],
         ];
-        // Cramer's rule
-        let det = |a: [[f64; 3]; 3]| {
-            a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
-                - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-                + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
-        };
-        let d0 = det(mass);
-        let mut out = [0.0; 3];
-        for k in 0..3 {
-            let mut mk = mass;
-            for r in 0..3 {
-                mk[r][k] = rhs[r];
-            }
-            out[k] = det(mk) / d0;
+        solve3(mass, rhs)
+    }
+
+    /// The parameters of `nc` cabinets of unequal masses and eccentricities, then damping.
+    fn unequal_params(nc: usize) -> Vec<f64> {
+        let mut p = vec![9.81, 0.57, 1.10];
+        for j in 0..nc {
+            let f = j as f64;
+            p.extend([400.0 + 230.0 * f, 0.05 - 0.04 * f, 0.122 - 0.1 * f]);
         }
-        out
+        p.extend((0..2 * (nc + 1)).map(|i| 80.0 + 10.0 * i as f64));
+        p
     }
 
     fn values(d: &Derived, x: &[f64], ag: [f64; 2], p: &[f64]) -> Vec<f64> {
@@ -849,8 +918,7 @@ mod tests {
                 ball_inertia: false,
             });
             let n = 2 * (nc + 1);
-            let mut p = vec![705.0, 9.81, 0.05, 0.122, 0.57, 1.10];
-            p.extend((0..n).map(|i| 80.0 + 10.0 * i as f64));
+            let p = unequal_params(nc);
             for seed in 1..6 {
                 let x = state(nc, seed);
                 let ag = [0.8, -1.1];
@@ -897,8 +965,13 @@ mod tests {
         let free = d.g.free_symbols(d.mass[2][2]);
         let th = d.g.sym_index(d.sym.q[2]).unwrap();
         assert!(!free.contains(&th), "I_O should not depend on θ");
+        // A_00 = M = m_1 + m_2
         let free = d.g.free_symbols(d.mass[0][0]);
-        assert_eq!(free.len(), 1, "A_00 = N m");
+        let masses: Vec<u32> = (1..=2)
+            .map(|j| d.g.sym_index(d.sym.params[3 * j]).unwrap())
+            .collect();
+        assert_eq!(free.len(), 2, "A_00 = M");
+        assert!(masses.iter().all(|m| free.contains(m)));
         assert!(d.g.is_zero(d.mass[0][1]));
     }
 
@@ -909,7 +982,7 @@ mod tests {
             ball_inertia: true,
         });
         let n = 4;
-        let mut p = vec![705.0, 9.81, 0.0, 0.122, 0.57, 1.10];
+        let mut p = vec![9.81, 0.57, 1.10, 705.0, 0.0, 0.122];
         p.extend((0..n).map(|_| 90.0));
         p.extend([0.0, 0.0254]);
         let x = state(1, 3);
@@ -948,8 +1021,7 @@ mod tests {
                 ball_inertia: balls,
             });
             let n = 2 * (nc + 1);
-            let mut p = vec![705.0, 9.81, 0.05, 0.122, 0.57, 1.10];
-            p.extend((0..n).map(|i| 80.0 + 10.0 * i as f64));
+            let mut p = unequal_params(nc);
             if balls {
                 p.extend([1.5, 0.0254]);
             }

@@ -174,9 +174,12 @@ impl Model<'_> {
             .enumerate()
             .map(|(k, (_, field))| {
                 let (k, field) = (Literal::usize_unsuffixed(k), format_ident!("{field}"));
-                quote!(params[#k] = sys.#field;)
+                quote!(params[#k] = geom.#field;)
             });
-        let first_damping = Literal::usize_unsuffixed(parameters::PLATFORM.len());
+        let first_cabinet = Literal::usize_unsuffixed(parameters::PLATFORM.len());
+        let first_damping = Literal::usize_unsuffixed(
+            parameters::PLATFORM.len() + parameters::CABINET.len() * cabinets,
+        );
         let ball_params = self.ball_params();
         quote! {
             /// The model of `sys`, which must have N = #cabinets.
@@ -190,6 +193,9 @@ impl Model<'_> {
                 let geom = ::ris_core::__private::Geometry::new(sys)?;
                 let mut params = [0.0f64; #np];
                 #(#platform_params)*
+                for (j, (m, e)) in geom.cabinet_masses.iter().zip(&geom.eccentricities).enumerate() {
+                    params[#first_cabinet + 3 * j..#first_cabinet + 3 * j + 3].copy_from_slice(&[*m, e[0], e[1]]);
+                }
                 params[#first_damping..#first_damping + #n].copy_from_slice(&geom.damping);
                 #ball_params
                 let kern = geom.bowl.kernel();
@@ -218,8 +224,9 @@ impl Model<'_> {
         let Spec { name, cabinets, .. } = self.spec;
         let n = self.d.bearings();
         if self.spec.ball_inertia {
+            let first = parameters::PLATFORM.len() + parameters::CABINET.len() * cabinets;
             let stores = parameters::BALL.iter().enumerate().map(|(k, (_, field))| {
-                let k = Literal::usize_unsuffixed(parameters::PLATFORM.len() + k);
+                let k = Literal::usize_unsuffixed(first + k);
                 let field = format_ident!("{field}");
                 quote!(params[#k + #n] = sys.balls.#field;)
             });

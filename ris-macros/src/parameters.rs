@@ -2,22 +2,29 @@
 //! symbols from it, the model's constructor fills `params` from it, and the parameter
 //! Jacobian's columns are named from it.
 //!
-//! `params` holds the platform's parameters, then each bearing's damping coefficient, then
-//! (with ball inertia) the ball's; the bowl's parameters enter only through the kernel's
-//! primitives and are not in `params`. The parameter Jacobian's columns are the bowl's
-//! parameters, then each bearing's damping.
+//! `params` holds the platform's parameters, then each cabinet's mass and eccentricity,
+//! then each bearing's damping coefficient, then (with ball inertia) the ball's; the bowl's
+//! parameters enter only through the kernel's primitives and are not in `params`. The
+//! parameter Jacobian's columns are the bowl's parameters, then each bearing's damping.
 
 use crate::expr::BowlParam;
 
-/// The platform's parameters, `params[0..6]`: (symbol, the `System` field holding it).
-pub const PLATFORM: [(&str, &str); 6] = [
-    ("m", "cabinet_mass_kg"),
-    ("g", "gravity_m_per_s2"),
-    ("ex", "ex_m"),
-    ("ey", "ey_m"),
-    ("lx", "plank_spacing_m"),
-    ("ly", "bearing_spacing_m"),
+/// The platform's parameters, `params[0..3]`: (symbol, the `Geometry` field holding it).
+pub const PLATFORM: [(&str, &str); 3] = [
+    ("g", "gravity"),
+    ("lx", "plank_spacing"),
+    ("ly", "bearing_spacing"),
 ];
+
+/// Each cabinet's parameters, three per cabinet after the platform's: the symbols' stems
+/// (cabinet j's mass is `m{j}`, from 1), from `Geometry::cabinet_masses` and
+/// `Geometry::eccentricities`.
+pub const CABINET: [&str; 3] = ["m", "ex", "ey"];
+
+/// The symbol of cabinet `j`'s parameter `k` of [`CABINET`] (`j` from 1).
+pub fn cabinet_symbol(j: usize, k: usize) -> String {
+    format!("{}{j}", CABINET[k])
+}
 
 /// The ball's parameters, after the damping when the balls have inertia: (symbol, the
 /// field of `System::balls` holding it).

@@ -133,6 +133,20 @@ impl SystemArgs {
     /// The system after reading the file (if any) and applying the overrides.
     pub fn build(&self) -> Result<System> {
         let mut sys = self.base.build_unchecked()?;
+        if sys.has_cabinet_list() {
+            let given = [
+                ("--cabinets", self.cabinets.is_some()),
+                ("--ex", self.ex.is_some()),
+                ("--ey", self.ey.is_some()),
+            ];
+            if let Some((flag, _)) = given.iter().find(|(_, g)| *g) {
+                anyhow::bail!(
+                    "invalid {flag}: the system file lists its {} cabinets one by one \
+                     ([[cabinet]] tables); change them there",
+                    sys.cabinets
+                );
+            }
+        }
         if let Some(n) = self.cabinets {
             sys.cabinets = n;
         }

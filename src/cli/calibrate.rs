@@ -163,7 +163,17 @@ fn run_inner(a: Args) -> Result<()> {
                 base.cabinets
             );
         }
-        let sys = record_system(&base, &rec, a.cabinets, a.ey);
+        let sys = record_system(&base, &rec, a.cabinets, a.ey).map_err(|e| match e {
+            ris::Error::Invalid { field, message } => {
+                let flag = match field.as_str() {
+                    "cabinets" => "--cabinets".to_string(),
+                    "ey_m" => "--ey".to_string(),
+                    other => format!("{}: {other}", path.display()),
+                };
+                anyhow::anyhow!("invalid {flag}: {message}")
+            }
+            other => other.into(),
+        })?;
         sys.validate()
             .with_context(|| format!("system for {}", path.display()))?;
         let mut problem = Problem::new(rec, sys, window, &given)?;

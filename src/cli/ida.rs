@@ -6,7 +6,7 @@ use super::args::{BaseSystemArgs, parse_list, parse_scales, parse_usize_list};
 use anyhow::Result;
 use anyhow::bail;
 use indicatif::{ProgressBar, ProgressStyle};
-use ris::study::{Grid, Progress, RunStatus, Shard, Study, merge_dirs, record_label};
+use ris::study::{ArrayLists, Grid, Progress, RunStatus, Shard, Study, merge_dirs, record_label};
 use ris_core::Method;
 use ris_core::model::ModelChoice;
 use ris_core::record::Record;
@@ -53,15 +53,17 @@ struct RunArgs {
     records: Vec<PathBuf>,
     #[command(flatten)]
     system: BaseSystemArgs,
-    /// Numbers of cabinets (comma list).
-    #[arg(long, value_name = "LIST", default_value = "1,2,4,8", value_parser = parse_usize_list)]
-    cabinets: std::vec::Vec<usize>,
-    /// e_x values in m (comma list).
-    #[arg(long, value_name = "LIST", default_value = "0", value_parser = parse_list, allow_hyphen_values = true)]
-    ex: std::vec::Vec<f64>,
-    /// e_y values in m (comma list).
-    #[arg(long, value_name = "LIST", default_value = "0,0.12,0.24,0.36", value_parser = parse_list, allow_hyphen_values = true)]
-    ey: std::vec::Vec<f64>,
+    /// Numbers of cabinets (comma list) [default: 1,2,4,8; a system with [[cabinet]]
+    /// tables: its own, and the list is refused].
+    #[arg(long, value_name = "LIST", value_parser = parse_usize_list)]
+    cabinets: Option<std::vec::Vec<usize>>,
+    /// e_x values in m (comma list) [default: 0; refused with [[cabinet]] tables].
+    #[arg(long, value_name = "LIST", value_parser = parse_list, allow_hyphen_values = true)]
+    ex: Option<std::vec::Vec<f64>>,
+    /// e_y values in m (comma list) [default: 0,0.12,0.24,0.36; refused with [[cabinet]]
+    /// tables].
+    #[arg(long, value_name = "LIST", value_parser = parse_list, allow_hyphen_values = true)]
+    ey: Option<std::vec::Vec<f64>>,
     /// Loading angles in degrees (comma list): 0 side-to-side, 90 front-to-back.
     #[arg(long, value_name = "LIST", default_value = "0,90", value_parser = parse_list, allow_hyphen_values = true)]
     angles: std::vec::Vec<f64>,
@@ -135,14 +137,21 @@ fn study(a: RunArgs) -> Result<()> {
     let Some(out) = a.out.clone() else {
         bail!("--out DIR is required")
     };
-    let grid = Grid {
+    let system = a.system.build_unchecked()?;
+    let lists = ArrayLists {
         cabinets: a.cabinets.clone(),
         ex_m: a.ex.clone(),
         ey_m: a.ey.clone(),
+    };
+    let (cabinets, ex_m, ey_m) = lists.resolve(&system).map_err(with_flags)?;
+    let grid = Grid {
+        cabinets,
+        ex_m,
+        ey_m,
         angles_deg: a.angles.clone(),
         scales: a.scales.clone(),
     };
-    let mut study = Study::new(grid, load_records(&a.records)?, a.system.build_unchecked()?);
+    let mut study = Study::new(grid, load_records(&a.records)?, system);
     study.options.method = a.method;
     study.options.step.tol = a.tol.tolerances()?;
     study.options.step.kinks = a.kinks.on();
@@ -207,6 +216,8 @@ fn with_flags(e: ris::Error) -> anyhow::Error {
                 "dirs" => "DIR",
                 "scales" => "--scales",
                 "cabinets" => "--cabinets",
+                "ex" => "--ex",
+                "ey" => "--ey",
                 "grid" => "the grid",
                 other => other,
             };

@@ -3,6 +3,7 @@
 //! so that shards get similar mixes of cheap and costly points).
 
 use crate::error::{Error, Result};
+use ris_core::System;
 use serde::{Deserialize, Serialize};
 
 /// The grid of a study. Every combination is one point.
@@ -49,6 +50,55 @@ pub struct Point {
     pub angle_deg: f64,
     /// Ground-motion scaling.
     pub scale: f64,
+}
+
+/// The N and eccentricities of a study's grid: lists to vary over, or the array of a
+/// system that lists its cabinets one by one.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ArrayLists {
+    /// Numbers of cabinets; `None`: the paper's 1, 2, 4, 8.
+    pub cabinets: Option<Vec<usize>>,
+    /// e_x values (m); `None`: 0.
+    pub ex_m: Option<Vec<f64>>,
+    /// e_y values (m); `None`: the paper's 0, 0.12, 0.24, 0.36.
+    pub ey_m: Option<Vec<f64>>,
+}
+
+impl ArrayLists {
+    /// The grid's N, e_x and e_y lists for a study around `system`.
+    ///
+    /// A system whose cabinets are listed one by one is studied as it is: its N and its
+    /// mass-weighted mean eccentricity Σ m_j e_j / M (which label its rows), and a list
+    /// given for it is refused (the error names the list: `cabinets`, `ex` or `ey`).
+    pub fn resolve(self, system: &System) -> Result<(Vec<usize>, Vec<f64>, Vec<f64>)> {
+        let paper = Grid::default();
+        if !system.has_cabinet_list() {
+            return Ok((
+                self.cabinets.unwrap_or(paper.cabinets),
+                self.ex_m.unwrap_or(paper.ex_m),
+                self.ey_m.unwrap_or(paper.ey_m),
+            ));
+        }
+        for (name, given) in [
+            ("cabinets", self.cabinets.is_some()),
+            ("ex", self.ex_m.is_some()),
+            ("ey", self.ey_m.is_some()),
+        ] {
+            if given {
+                return Err(Error::invalid(
+                    name,
+                    format!(
+                        "the system lists its {} cabinets one by one ([[cabinet]] tables), and \
+                         a study keeps that array as given: leave the {name} list out, or \
+                         change the cabinets in the system file",
+                        system.cabinets
+                    ),
+                ));
+            }
+        }
+        let [ex, ey] = system.mean_eccentricity();
+        Ok((vec![system.cabinets], vec![ex], vec![ey]))
+    }
 }
 
 impl Grid {

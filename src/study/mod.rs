@@ -26,7 +26,7 @@ pub mod runner;
 pub mod store;
 pub mod sync;
 
-pub use grid::{Grid, Point, Shard};
+pub use grid::{ArrayLists, Grid, Point, Shard};
 pub use result::{ACCEL_LIMIT_G, PointResult, ResponseType, RunStatus, point_key, record_label};
-pub use run::{first_impact_scale, run_point};
+pub use run::{first_impact_scale, point_system, run_point};
 pub use runner::{Merged, Progress, Study, StudyRun, StudySpec, merge_dirs, write_outputs};

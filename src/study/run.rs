@@ -3,7 +3,7 @@
 
 use super::grid::Point;
 use super::result::{ACCEL_LIMIT_G, PointResult, ResponseType, RunStatus, record_label};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use ris_core::integrate::NoObserver;
 use ris_core::model::{AnyModel, ModelChoice};
 use ris_core::record::{Excitation, Record};
@@ -78,12 +78,35 @@ pub fn run_point(
     point: &Point,
     opts: &SimOptions,
 ) -> Result<PointResult> {
-    let mut sys = base.clone();
-    sys.cabinets = point.cabinets;
-    sys.ex_m = point.ex_m;
-    sys.ey_m = point.ey_m;
+    let sys = point_system(base, point.cabinets, point.ex_m, point.ey_m)?;
     let model = AnyModel::with_choice(&sys, choice)?;
     Ok(run_on(&model, record, label, point, opts))
+}
+
+/// `base` with N = `cabinets` and eccentricity (`ex_m`, `ey_m`): a uniform base takes
+/// them; a base that lists its cabinets one by one is kept as it is, and must have that N
+/// and that mean eccentricity (its grid is [`ArrayLists::resolve`]'s).
+///
+/// [`ArrayLists::resolve`]: super::grid::ArrayLists::resolve
+pub fn point_system(base: &System, cabinets: usize, ex_m: f64, ey_m: f64) -> Result<System> {
+    if !base.has_cabinet_list() {
+        let mut sys = base.clone();
+        (sys.cabinets, sys.ex_m, sys.ey_m) = (cabinets, ex_m, ey_m);
+        return Ok(sys);
+    }
+    let [ex, ey] = base.mean_eccentricity();
+    if (cabinets, ex_m, ey_m) != (base.cabinets, ex, ey) {
+        return Err(Error::invalid(
+            "grid",
+            format!(
+                "the system lists its {} cabinets one by one (mean eccentricity {ex} m, {ey} m), \
+                 so a study keeps that array: N = {cabinets}, e = ({ex_m} m, {ey_m} m) is \
+                 not it",
+                base.cabinets
+            ),
+        ));
+    }
+    Ok(base.clone())
 }
 
 /// The smallest scale in `scales` (ascending) at which the point first impacts, if any.
@@ -102,7 +125,7 @@ pub fn first_impact_scale(
         let p = Point {
             record: 0,
             cabinets,
-            ex_m: base.ex_m,
+            ex_m: base.mean_eccentricity()[0],
             ey_m,
             angle_deg,
             scale,

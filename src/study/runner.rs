@@ -5,7 +5,7 @@
 use super::grid::{Grid, Shard};
 use super::performance::{limits, limits_csv, summarise, summary_csv};
 use super::result::{PointResult, point_key, record_label};
-use super::run::run_point;
+use super::run::{point_system, run_point};
 use super::store::{self, ResultsFile};
 use crate::error::{Error, Result};
 use rayon::prelude::*;
@@ -379,9 +379,7 @@ impl Study {
         for &cabinets in &self.grid.cabinets {
             for &ex_m in &self.grid.ex_m {
                 for &ey_m in &self.grid.ey_m {
-                    let mut sys = self.system.clone();
-                    (sys.cabinets, sys.ex_m, sys.ey_m) = (cabinets, ex_m, ey_m);
-                    sys.validate()?;
+                    point_system(&self.system, cabinets, ex_m, ey_m)?.validate()?;
                 }
             }
         }
