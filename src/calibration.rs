@@ -31,7 +31,9 @@ pub fn record_system(
     Ok(sys)
 }
 
-/// [`record_system`] for a base whose cabinets are listed one by one.
+/// [`record_system`] for a base whose cabinets are listed one by one: the record's lines
+/// must agree with it (`# ex_m`, `# ey_m` with every cabinet's), and N and e_y cannot be
+/// given for it.
 fn listed_record_system(
     base: &System,
     rec: &FreeResponseRecord,
@@ -63,11 +65,23 @@ fn listed_record_system(
             listed(&format!("the record's '# cabinets = {n}' line disagrees")),
         ));
     }
-    if rec.ex_m.is_some() || rec.ey_m.is_some() {
-        return Err(Error::invalid(
-            "record.ey_m",
-            listed("remove the record's '# ex_m' and '# ey_m' lines"),
-        ));
+    type Line = (&'static str, Option<f64>, fn(&ris_core::Cabinet) -> f64);
+    let lines: [Line; 2] = [
+        ("ex_m", rec.ex_m, |c| c.ex_m),
+        ("ey_m", rec.ey_m, |c| c.ey_m),
+    ];
+    for (key, value, of) in lines {
+        let Some(v) = value else { continue };
+        if let Some(j) = base.per_cabinet.iter().position(|c| of(c) != v) {
+            return Err(Error::invalid(
+                format!("record.{key}"),
+                listed(&format!(
+                    "the record's '# {key} = {v}' line disagrees with cabinet {}'s {}",
+                    j + 1,
+                    of(&base.per_cabinet[j])
+                )),
+            ));
+        }
     }
     Ok(base.clone())
 }
@@ -93,7 +107,7 @@ pub fn report_json(
         problems
             .iter()
             .map(|p| {
-                let [ex_m, ey_m] = p.system.mean_eccentricity();
+                let [ex_m, ey_m] = p.system.centre_of_mass();
                 json!({"cabinets": p.system.cabinets, "ex_m": ex_m, "ey_m": ey_m})
             })
             .collect::<Vec<_>>()

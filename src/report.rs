@@ -19,9 +19,10 @@ pub struct SimReport {
     pub method: String,
     /// N.
     pub cabinets: usize,
-    /// e_x (m).
+    /// e_x (m): the cabinets' eccentricity, or for cabinets listed one by one the array's
+    /// centre of mass about O.
     pub ex_m: f64,
-    /// e_y (m).
+    /// e_y (m), as `ex_m`.
     pub ey_m: f64,
     /// The record's name.
     pub record: String,
@@ -100,7 +101,7 @@ impl SimReport {
         let g = model.geometry();
         let p = &result.peaks;
         let s = &result.stats;
-        let [ex_m, ey_m] = g.mean_eccentricity();
+        let [ex_m, ey_m] = g.e;
         Self {
             model: model.name().to_string(),
             method: result.method.full_name().to_string(),

@@ -235,7 +235,7 @@ fn a_displacement_input_is_differentiated_and_fits() {
 #[test]
 fn sensitivities_match_finite_differences_of_whole_runs() {
     let rec = free_response(&truth(2), &spec(3, 6.0)).unwrap();
-    let tol = Tolerances::new(1e-12, 1e-15);
+    let tol = Tolerances::new(1e-13, 1e-16);
     let sys = start(2);
     for list in ["slope,damping_scale,radius,lip_radius", "damping_plank"] {
         let params = parse_fit(list, 3).unwrap();

@@ -390,3 +390,64 @@ fn lists_of_n_or_eccentricity_with_listed_cabinets_are_refused() {
     let ey: f64 = col("ey_m").parse().unwrap();
     assert!((ey + 0.16 / 1.5).abs() < 1e-9, "{ey}");
 }
+
+#[test]
+fn a_free_response_of_listed_cabinets_calibrates_on_its_system_file() {
+    let sys = two_unequal();
+    let rec = tmp("two_unequal_free.csv");
+    let (ok, _, err) = ris(&[
+        "synth",
+        "free-response",
+        "--system",
+        &sys,
+        "--slope",
+        "0.1",
+        "--duration",
+        "4",
+        "--out",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let text = std::fs::read_to_string(&rec).unwrap();
+    assert!(
+        text.contains("# cabinets = 2") && !text.contains("# ey_m"),
+        "{text:.300}"
+    );
+    let fit = |extra: &[&str]| {
+        let mut args = vec![
+            "calibrate",
+            "--record",
+            rec.to_str().unwrap(),
+            "--system",
+            &sys,
+        ];
+        args.extend(["--fit", "slope", "--max-iterations", "20"]);
+        args.extend(extra);
+        ris(&args)
+    };
+    let (ok, out, err) = fit(&[]);
+    assert!(ok, "{err}");
+    let slope = json(&out)["fitted"]["slope"].as_f64();
+    assert!(slope.is_some_and(|s| (s - 0.1).abs() < 1e-3), "{out}");
+    let (ok, _, err) = fit(&["--cabinets", "2"]);
+    assert!(
+        !ok && err.contains("--cabinets") && err.contains("one by one"),
+        "{err}"
+    );
+    // a record whose eccentricity line disagrees with the file names the line
+    let lined = tmp("two_unequal_ey.csv");
+    std::fs::write(&lined, format!("# ey_m = 0.12\n{text}")).unwrap();
+    let mut args = vec![
+        "calibrate",
+        "--record",
+        lined.to_str().unwrap(),
+        "--system",
+        &sys,
+    ];
+    args.extend(["--fit", "slope"]);
+    let (ok, _, err) = ris(&args);
+    assert!(
+        !ok && err.contains("record.ey_m") && err.contains("disagrees"),
+        "{err}"
+    );
+}

@@ -1,8 +1,9 @@
 //! Every Rust model against an independent Python implementation of the paper's equations
-//! (tests/reference/: 86 states across N, eccentricity and bowl region).
+//! (tests/reference/: 106 states across N, eccentricity and bowl region, 20 of them with
+//! cabinets of their own masses and eccentricities).
 
 use ris_core::model::compiled::{Compiled1, Compiled2, Compiled4, Compiled8};
-use ris_core::{GenericModel, Model, System};
+use ris_core::{Cabinet, GenericModel, Model, System};
 use serde_json::Value;
 
 fn cases() -> Vec<Value> {
@@ -23,6 +24,20 @@ fn floats(v: &Value) -> Vec<f64> {
 }
 
 fn system_of(c: &Value) -> System {
+    if let Some(list) = c["cabinet"].as_array() {
+        let cabinets = list
+            .iter()
+            .map(|row| {
+                let v = floats(row);
+                Cabinet {
+                    mass_kg: v[0],
+                    ex_m: v[1],
+                    ey_m: v[2],
+                }
+            })
+            .collect();
+        return System::with_cabinet_list(cabinets);
+    }
     let mut s = System::with_cabinets(c["cabinets"].as_u64().unwrap() as usize);
     s.ex_m = c["ex_m"].as_f64().unwrap();
     s.ey_m = c["ey_m"].as_f64().unwrap();
@@ -64,7 +79,7 @@ fn check_model<M: Model>(make: impl Fn(&System) -> Option<M>, tol: f64) -> usize
 #[test]
 fn generic_model_agrees_with_the_independent_reference() {
     let n = check_model(|s| GenericModel::new(s).ok(), 1e-10);
-    assert_eq!(n, 86);
+    assert_eq!(n, 106);
 }
 
 #[test]
@@ -75,5 +90,5 @@ fn compiled_models_agree_with_the_independent_reference() {
     n += check_model(|s| Compiled4::new(s).ok(), 1e-10);
     n += check_model(|s| Compiled8::new(s).ok(), 1e-10);
     // N = 3 has no compiled model: every other case is covered
-    assert!(n >= 60, "{n}");
+    assert_eq!(n, 106 - 20, "{n}");
 }

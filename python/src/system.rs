@@ -178,17 +178,17 @@ impl PySystem {
         self.inner.cabinets
     }
 
-    /// e_x (m): the cabinets' own, or for cabinets listed one by one their mass-weighted
-    /// mean Σ m_j e_x,j / M.
+    /// e_x (m): the cabinets' own, or for cabinets listed one by one the array's centre of
+    /// mass about O.
     #[getter]
     fn ex(&self) -> f64 {
-        self.inner.mean_eccentricity()[0]
+        self.inner.centre_of_mass()[0]
     }
 
     /// e_y (m), as `ex`.
     #[getter]
     fn ey(&self) -> f64 {
-        self.inner.mean_eccentricity()[1]
+        self.inner.centre_of_mass()[1]
     }
 
     /// Whether the cabinets are listed one by one (`[[cabinet]]` tables, `cabinet=[...]`).

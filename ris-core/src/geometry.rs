@@ -6,7 +6,7 @@
 
 use crate::bowl::Bowl;
 use crate::error::Result;
-use crate::system::{Cabinet, OutputPoint, System};
+use crate::system::{OutputPoint, System};
 
 /// Everything the equations of motion need, derived once from a [`System`].
 ///
@@ -81,7 +81,7 @@ impl Geometry {
             .map(|(x, mi)| mi * (x[0] * x[0] + x[1] * x[1]))
             .sum();
         let eccentricities: Vec<[f64; 2]> = cabinets.iter().map(|c| [c.ex_m, c.ey_m]).collect();
-        let e = Self::mass_centre(sys, &cabinets, total_mass);
+        let e = sys.centre_of_mass();
         let output_points = (0..n_cab)
             .map(|j| {
                 let x = (j as f64 + 0.5 - 0.5 * n_cab as f64) * lx;
@@ -115,50 +115,9 @@ impl Geometry {
         })
     }
 
-    /// e = Σ_j m_j (c_j + e_j) / M, c_j = ((j + ½ − N/2) l_x, 0) the centre of cabinet j's
-    /// footprint: the uniform array's own e exactly (the c_j cancel), else the first moment
-    /// of the cabinets over M. It equals Σ_i m_i ξ_i / M, since the weights of Eq. (6) keep
-    /// each cabinet's centre of mass. e_x is summed in mirror pairs, as in the compiled
-    /// models: a row symmetric about the y axis has e_x = 0 exactly.
-    fn mass_centre(sys: &System, cabinets: &[Cabinet], total_mass: f64) -> [f64; 2] {
-        if !sys.has_cabinet_list() {
-            return [sys.ex_m, sys.ey_m];
-        }
-        let n = cabinets.len();
-        let lx = sys.plank_spacing_m;
-        let mut sx = 0.0;
-        for j in 0..n.div_ceil(2) {
-            let (c, k) = (&cabinets[j], n - 1 - j);
-            if k == j {
-                sx += c.mass_kg * c.ex_m;
-                continue;
-            }
-            let (mirror, centre) = (&cabinets[k], (j as f64 + 0.5 - 0.5 * n as f64) * lx);
-            let moments = c.mass_kg * c.ex_m + mirror.mass_kg * mirror.ex_m;
-            sx += centre * (c.mass_kg - mirror.mass_kg) + moments;
-        }
-        let sy: f64 = cabinets.iter().map(|c| c.mass_kg * c.ey_m).sum();
-        [sx / total_mass, sy / total_mass]
-    }
-
     /// 6 + 2n.
     pub fn n_states(&self) -> usize {
         crate::state::n_states(self.bearings)
-    }
-
-    /// The mass-weighted mean of the cabinets' eccentricities Σ m_j e_j / M (m): their
-    /// common e when they share one.
-    pub fn mean_eccentricity(&self) -> [f64; 2] {
-        let first = self.eccentricities[0];
-        if self.eccentricities.iter().all(|e| *e == first) {
-            return first;
-        }
-        let mut sum = [0.0; 2];
-        for (m, e) in self.cabinet_masses.iter().zip(&self.eccentricities) {
-            sum[0] += m * e[0];
-            sum[1] += m * e[1];
-        }
-        [sum[0] / self.total_mass, sum[1] / self.total_mass]
     }
 
     /// I_G = I_O − M|e|², the inertia about the centre of mass (docs/model.md, erratum to Eq. 4).
@@ -171,6 +130,7 @@ impl Geometry {
 mod tests {
     use super::*;
     use crate::damping::DampingModel;
+    use crate::system::Cabinet;
 
     fn geom(n: usize) -> Geometry {
         Geometry::new(&System::with_cabinets(n)).unwrap()
@@ -349,6 +309,13 @@ mod tests {
         }
         assert_eq!(g.cabinet_masses, vec![1100.0, 400.0]);
         assert_eq!(g.eccentricities[1], [-0.10, 0.15]);
+        // accelerations at each cabinet's own centre of mass
+        let mut at_com = s.clone();
+        at_com.output_point = OutputPoint::CentreOfMass;
+        let points = Geometry::new(&at_com).unwrap().output_points;
+        assert_eq!(points[0], [-0.285 + 0.05, -0.20]);
+        assert_eq!(points[1], [0.285 - 0.10, 0.15]);
+        assert_eq!(g.output_points[1], [0.285, 0.0]);
     }
 
     #[test]

@@ -270,26 +270,34 @@ impl System {
         }
     }
 
-    /// The mass-weighted mean eccentricity Σ m_j e_j / M (m): the cabinets' common e when
-    /// they share one.
-    pub fn mean_eccentricity(&self) -> [f64; 2] {
+    /// e, the cabinets' centre of mass about O (m): Σ_j m_j (c_j + e_j) / M with
+    /// c_j = ((j + ½ − N/2) l_x, 0) the centre of cabinet j's footprint, which equals
+    /// Σ_i m_i ξ_i / M since the weights of Eq. (6) keep each cabinet's centre of mass.
+    ///
+    /// A uniform array's e is its (e_x, e_y) exactly (the c_j cancel). Listed cabinets are
+    /// summed in mirror pairs, c_j (m_j − m_{N−1−j}) + m_j e_x,j + m_{N−1−j} e_x,N−1−j (as the
+    /// compiled models sum them), so that a row symmetric about the y axis has e_x = 0
+    /// exactly.
+    pub fn centre_of_mass(&self) -> [f64; 2] {
         if !self.has_cabinet_list() {
             return [self.ex_m, self.ey_m];
         }
-        let first = &self.per_cabinet[0];
-        let same = |c: &Cabinet| (c.ex_m, c.ey_m) == (first.ex_m, first.ey_m);
-        if self.per_cabinet.iter().all(same) {
-            return [first.ex_m, first.ey_m];
+        let (cabinets, n) = (&self.per_cabinet, self.per_cabinet.len());
+        let mut sx = 0.0;
+        for j in 0..n.div_ceil(2) {
+            let (c, k) = (&cabinets[j], n - 1 - j);
+            if k == j {
+                sx += c.mass_kg * c.ex_m;
+                continue;
+            }
+            let mirror = &cabinets[k];
+            let centre = (j as f64 + 0.5 - 0.5 * n as f64) * self.plank_spacing_m;
+            let moments = c.mass_kg * c.ex_m + mirror.mass_kg * mirror.ex_m;
+            sx += centre * (c.mass_kg - mirror.mass_kg) + moments;
         }
+        let sy: f64 = cabinets.iter().map(|c| c.mass_kg * c.ey_m).sum();
         let m = self.total_mass_kg();
-        let sum = |f: fn(&Cabinet) -> f64| {
-            self.per_cabinet
-                .iter()
-                .map(|c| c.mass_kg * f(c))
-                .sum::<f64>()
-                / m
-        };
-        [sum(|c| c.ex_m), sum(|c| c.ey_m)]
+        [sx / m, sy / m]
     }
 
     /// n = 2(N + 1), the number of bearings.
@@ -619,6 +627,11 @@ impl System {
                 ));
             }
         }
+        // they agree, and are not used with the tables: as if absent, so that the file
+        // written back (without them) reads back the same
+        let defaults = System::default();
+        self.cabinet_mass_kg = defaults.cabinet_mass_kg;
+        (self.ex_m, self.ey_m) = (defaults.ex_m, defaults.ey_m);
         Ok(())
     }
 
@@ -844,8 +857,12 @@ mod tests {
         assert!(s.has_cabinet_list());
         assert_eq!(s.per_cabinet[1].ex_m, 0.0, "e_x defaults to 0");
         assert_eq!(s.total_mass_kg(), 1500.0);
-        let [ex, ey] = s.mean_eccentricity();
-        assert!((ex - 1100.0 * 0.05 / 1500.0).abs() < 1e-15);
+        let [ex, ey] = s.centre_of_mass();
+        let footprints = 0.57 * (-0.5 * 1100.0 + 0.5 * 400.0);
+        assert!(
+            (ex - (footprints + 1100.0 * 0.05) / 1500.0).abs() < 1e-15,
+            "{ex}"
+        );
         assert!((ey - (1100.0 * -0.2 + 400.0 * 0.15) / 1500.0).abs() < 1e-15);
         // written back as tables, and read back the same
         let text = s.to_toml_commented();

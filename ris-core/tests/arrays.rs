@@ -89,42 +89,61 @@ fn equal_cabinets_listed_one_by_one_are_the_uniform_array() {
     }
 }
 
+/// An undamped row from a displaced, moving state (turning at `omega`, rotated by
+/// `theta`): its states every 0.05 s over 20 s, and its geometry's energy at each.
+fn free_motion(n: usize, theta: f64, omega: f64) -> (Vec<Vec<f64>>, Vec<f64>) {
+    let mut sys = row(n);
+    sys.damping.model = DampingModel::None;
+    let model = AnyModel::new(&sys).unwrap();
+    let g = model.geometry();
+    let mut x0 = vec![0.0; model.n_states()];
+    (x0[0], x0[1], x0[2], x0[3], x0[4], x0[5]) = (0.06, -0.04, theta, 0.1, 0.2, omega);
+    for i in 0..g.bearings {
+        let p = bearing_displacement_vector(g, &x0, i);
+        x0[BALLS + 2 * i] = 0.5 * p[0];
+        x0[BALLS + 2 * i + 1] = 0.5 * p[1];
+    }
+    let mut samples = Sampler::new(0.05);
+    let tol = Tolerances::new(1e-10, 1e-13);
+    let mut d = Dopri5::new(Dopri5Settings::new(StepSettings::new(tol)));
+    d.integrate(&Forced::new(&model, Still), 0.0, &x0, 20.0, &mut samples)
+        .unwrap();
+    let e = samples
+        .states
+        .iter()
+        .map(|x| energy(g, x).total())
+        .collect();
+    (samples.states, e)
+}
+
 #[test]
 fn an_undamped_row_keeps_its_energy() {
     for n in [2, 3, 4] {
-        let mut sys = row(n);
-        sys.damping.model = DampingModel::None;
-        let model = AnyModel::new(&sys).unwrap();
-        let g = model.geometry();
-        let mut x0 = vec![0.0; model.n_states()];
-        (x0[0], x0[1], x0[2], x0[3], x0[4], x0[5]) = (0.06, -0.04, 0.02, 0.1, 0.2, -0.05);
-        for i in 0..g.bearings {
-            let p = bearing_displacement_vector(g, &x0, i);
-            x0[BALLS + 2 * i] = 0.5 * p[0];
-            x0[BALLS + 2 * i + 1] = 0.5 * p[1];
-        }
-        let e0 = energy(g, &x0).total();
-        let mut samples = Sampler::new(0.05);
-        let tol = Tolerances::new(1e-10, 1e-13);
-        let mut d = Dopri5::new(Dopri5Settings::new(StepSettings::new(tol)));
-        d.integrate(&Forced::new(&model, Still), 0.0, &x0, 20.0, &mut samples)
-            .unwrap();
-        let e: Vec<f64> = samples
-            .states
+        let (states, e) = free_motion(n, 0.02, -0.05);
+        let drift = e
             .iter()
-            .map(|x| energy(g, x).total())
-            .collect();
-        let drift = e.iter().fold(0.0f64, |m, v| m.max(((v - e0) / e0).abs()));
+            .fold(0.0f64, |m, v| m.max(((v - e[0]) / e[0]).abs()));
         assert!(drift < 1e-6, "N = {n}: relative energy drift {drift:e}");
-        let kinetic = samples.states.iter().map(|x| energy(g, x).kinetic);
-        assert!(kinetic.fold(0.0, f64::max) > 0.3 * e0, "N = {n}: no motion");
-        // and an unequal row rotates, which an equal one loaded like this would too: the
-        // check is that θ moves at all
-        let theta = samples
-            .component(2)
+        let turned = states
             .iter()
-            .fold(0.0f64, |m, v| m.max(v.abs()));
-        assert!(theta > 0.01, "N = {n}");
+            .fold(0.0f64, |m, x| m.max((x[2] - 0.02).abs()));
+        assert!(turned > 0.01, "N = {n}: θ stays near its start");
+    }
+}
+
+#[test]
+fn an_undamped_row_started_without_turning_never_turns() {
+    // each bearing's weight is its share of the cabinets' mass (Eq. 6), so the bowls'
+    // restoring forces act at the centre of mass: a translation stays one, however
+    // unequal the cabinets (Eq. 14's damping, not proportional to mass, would turn it)
+    for n in [2, 3, 4] {
+        let (states, _) = free_motion(n, 0.0, 0.0);
+        let theta = states.iter().fold(0.0f64, |m, x| m.max(x[2].abs()));
+        let travel = states.iter().fold(0.0f64, |m, x| m.max(x[0].hypot(x[1])));
+        assert!(
+            theta < 1e-12 && travel > 0.05,
+            "N = {n}: θ {theta:e}, travel {travel}"
+        );
     }
 }
 

@@ -124,9 +124,8 @@ fn agree_on_rhs<M: Model>(make: fn(&System) -> ris_core::Result<M>, n: usize) {
                 let e = normwise(&a, &b);
                 assert!(
                     e < 1e-12,
-                    "N={n} {region:?} e=({}, {}): {e:e}\n{a:?}\n{b:?}",
-                    sys.ex_m,
-                    sys.ey_m
+                    "N={n} {region:?} {:?}: {e:e}\n{a:?}\n{b:?}",
+                    sys.cabinet_list()
                 );
                 worst = worst.max(e);
                 count += 1;
@@ -291,7 +290,9 @@ fn parameter_jacobian_agrees_with_differences() {
             System::with_cabinets(2)
         };
         sys.bowl.lip = lip;
-        sys.ex_m = 0.03;
+        if !listed {
+            sys.ex_m = 0.03;
+        }
         let model = Compiled2::new(&sys).unwrap();
         let names = model.param_names();
         assert_eq!(names.len(), 4 + 6);

@@ -42,9 +42,10 @@ pub struct Point {
     pub record: usize,
     /// N.
     pub cabinets: usize,
-    /// e_x (m).
+    /// e_x (m): the cabinets' eccentricity, or for cabinets listed one by one the array's
+    /// centre of mass about O.
     pub ex_m: f64,
-    /// e_y (m).
+    /// e_y (m), as `ex_m`.
     pub ey_m: f64,
     /// Loading angle (degrees).
     pub angle_deg: f64,
@@ -68,7 +69,7 @@ impl ArrayLists {
     /// The grid's N, e_x and e_y lists for a study around `system`.
     ///
     /// A system whose cabinets are listed one by one is studied as it is: its N and its
-    /// mass-weighted mean eccentricity Σ m_j e_j / M (which label its rows), and a list
+    /// centre of mass e ([`System::centre_of_mass`], which labels its rows), and a list
     /// given for it is refused (the error names the list: `cabinets`, `ex` or `ey`).
     pub fn resolve(self, system: &System) -> Result<(Vec<usize>, Vec<f64>, Vec<f64>)> {
         let paper = Grid::default();
@@ -96,7 +97,7 @@ impl ArrayLists {
                 ));
             }
         }
-        let [ex, ey] = system.mean_eccentricity();
+        let [ex, ey] = system.centre_of_mass();
         Ok((vec![system.cabinets], vec![ex], vec![ey]))
     }
 }

@@ -13,9 +13,10 @@ pub struct Limit {
     pub record: String,
     /// N.
     pub cabinets: usize,
-    /// e_x (m).
+    /// e_x (m): the cabinets' eccentricity, or for cabinets listed one by one the array's
+    /// centre of mass about O.
     pub ex_m: f64,
-    /// e_y (m).
+    /// e_y (m), as `ex_m`.
     pub ey_m: f64,
     /// Angle (degrees).
     pub angle_deg: f64,
@@ -100,9 +101,10 @@ pub fn limits(results: &[PointResult], scales: &[f64]) -> Vec<Limit> {
 pub struct Summary {
     /// N.
     pub cabinets: usize,
-    /// e_x (m).
+    /// e_x (m): the cabinets' eccentricity, or for cabinets listed one by one the array's
+    /// centre of mass about O.
     pub ex_m: f64,
-    /// e_y (m).
+    /// e_y (m), as `ex_m`.
     pub ey_m: f64,
     /// Angle (degrees).
     pub angle_deg: f64,

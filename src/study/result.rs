@@ -45,9 +45,10 @@ pub struct PointResult {
     pub record: String,
     /// N.
     pub cabinets: usize,
-    /// e_x (m).
+    /// e_x (m): the cabinets' eccentricity, or for cabinets listed one by one the array's
+    /// centre of mass about O.
     pub ex_m: f64,
-    /// e_y (m).
+    /// e_y (m), as `ex_m`.
     pub ey_m: f64,
     /// Loading angle (degrees).
     pub angle_deg: f64,

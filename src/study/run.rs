@@ -85,7 +85,7 @@ pub fn run_point(
 
 /// `base` with N = `cabinets` and eccentricity (`ex_m`, `ey_m`): a uniform base takes
 /// them; a base that lists its cabinets one by one is kept as it is, and must have that N
-/// and that mean eccentricity (its grid is [`ArrayLists::resolve`]'s).
+/// and that centre of mass (its grid is [`ArrayLists::resolve`]'s).
 ///
 /// [`ArrayLists::resolve`]: super::grid::ArrayLists::resolve
 pub fn point_system(base: &System, cabinets: usize, ex_m: f64, ey_m: f64) -> Result<System> {
@@ -94,12 +94,12 @@ pub fn point_system(base: &System, cabinets: usize, ex_m: f64, ey_m: f64) -> Res
         (sys.cabinets, sys.ex_m, sys.ey_m) = (cabinets, ex_m, ey_m);
         return Ok(sys);
     }
-    let [ex, ey] = base.mean_eccentricity();
+    let [ex, ey] = base.centre_of_mass();
     if (cabinets, ex_m, ey_m) != (base.cabinets, ex, ey) {
         return Err(Error::invalid(
             "grid",
             format!(
-                "the system lists its {} cabinets one by one (mean eccentricity {ex} m, {ey} m), \
+                "the system lists its {} cabinets one by one (centre of mass e = ({ex} m, {ey} m)), \
                  so a study keeps that array: N = {cabinets}, e = ({ex_m} m, {ey_m} m) is \
                  not it",
                 base.cabinets
@@ -125,7 +125,7 @@ pub fn first_impact_scale(
         let p = Point {
             record: 0,
             cabinets,
-            ex_m: base.mean_eccentricity()[0],
+            ex_m: base.centre_of_mass()[0],
             ey_m,
             angle_deg,
             scale,

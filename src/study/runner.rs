@@ -130,7 +130,8 @@ pub struct Study {
     pub grid: Grid,
     /// The floor-motion records, each run over its whole duration.
     pub records: Vec<Record>,
-    /// The base system: each point sets its N, e_x and e_y.
+    /// The base system: each point sets its N, e_x and e_y (one listing its cabinets one
+    /// by one is kept as it is, see [`ArrayLists`](super::grid::ArrayLists)).
     pub system: System,
     /// The options of each run (the duration is each record's).
     pub options: SimOptions,

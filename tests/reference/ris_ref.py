@@ -26,16 +26,6 @@ def corner_weights(ex, ey, lx, ly):
     return a
 
 
-def bearing_weights(N, a):
-    """Eq. (8): b_i from summing each cabinet's corner weights onto its four bearings."""
-    n = 2 * (N + 1)
-    b = [0.0] * n
-    for j in range(1, N + 1):          # cabinet j on planks j, j+1
-        for k, idx in enumerate((2 * j - 1, 2 * j, 2 * j + 1, 2 * j + 2)):
-            b[idx - 1] += a[k]
-    return b
-
-
 def damping_coeff(mi):
     """Eq. (14), N s/m with m_i in kg."""
     if mi <= 160.0:
@@ -44,28 +34,37 @@ def damping_coeff(mi):
 
 
 class Model:
-    def __init__(self, N, ex=0.0, ey=0.0, **kw):
+    """The array of N cabinets of mass m at eccentricity (ex, ey); or, with ``cabinets`` a
+    list of (m_j, ex_j, ey_j), of those cabinets one by one (N = its length)."""
+
+    def __init__(self, N, ex=0.0, ey=0.0, cabinets=None, **kw):
         p = dict(DEFAULTS)
         p.update(kw)
         self.p = p
-        self.N = N
+        if cabinets is None:
+            cabinets = [(p["m"], ex, ey)] * N
+        self.N = N = len(cabinets)
         self.n = 2 * (N + 1)
-        lx, ly, m = p["l_x"], p["l_y"], p["m"]
+        lx, ly, g = p["l_x"], p["l_y"], p["g"]
         self.xi = []
         for j in range(1, N + 2):
             xj = (j - 1 - N / 2.0) * lx
             self.xi.append((xj, -ly / 2.0))   # bearing 2j-1
             self.xi.append((xj, +ly / 2.0))   # bearing 2j
-        self.a = corner_weights(ex, ey, lx, ly)
-        self.b = bearing_weights(N, self.a)
-        self.mi = [m * bi for bi in self.b]
+        # each cabinet's weight shared over its four bearings, Eqs. (6) and (8)
+        self.mi = [0.0] * self.n
+        for j, (mj, exj, eyj) in enumerate(cabinets, start=1):
+            a = corner_weights(exj, eyj, lx, ly)
+            for k, idx in enumerate((2 * j - 1, 2 * j, 2 * j + 1, 2 * j + 2)):
+                self.mi[idx - 1] += mj * a[k]
+        self.cabinets = list(cabinets)
+        self.weight = [g * mi for mi in self.mi]
         self.c = [p["damping_scale"] * damping_coeff(mi) for mi in self.mi]
-        self.M = N * m
-        self.e = (ex, ey)
+        self.M = sum(mj for mj, _, _ in cabinets)
         self.IO = sum(mi * (x * x + y * y) for mi, (x, y) in zip(self.mi, self.xi))
-        # centre of mass from the bearing masses (should equal e)
-        self.e_from_masses = (sum(mi * x for mi, (x, _) in zip(self.mi, self.xi)) / self.M,
-                              sum(mi * y for mi, (_, y) in zip(self.mi, self.xi)) / self.M)
+        # centre of mass from the bearing masses (for uniform cabinets, their (ex, ey))
+        self.e = (sum(mi * x for mi, (x, _) in zip(self.mi, self.xi)) / self.M,
+                  sum(mi * y for mi, (_, y) in zip(self.mi, self.xi)) / self.M)
         R, s = p["R"], p["s"]
         self.r1 = R * math.sin(math.atan(s))
 
@@ -133,8 +132,6 @@ class Model:
         return [[M, 0.0, M * DRex], [0.0, M, M * DRey], [M * DRex, M * DRey, self.IO]], (Rex, Rey), (DRex, DRey)
 
     def xdot(self, x, ag):
-        p = self.p
-        mg = p["m"] * p["g"]
         u, th, v, w, r = self.unpack(x)
         rd = self.ball_rates(u, th, v, w, r)
         A, Re, DRe = self.mass_matrix(th)
@@ -148,7 +145,7 @@ class Model:
             qx, qy = self.q_vec(u, th, ri, xi)
             gLx, gLy = self.grad(ri[0], ri[1])
             gUx, gUy = self.grad(qx, qy)
-            k = mg * self.b[i]
+            k = self.weight[i]
             Fx = self.c[i] * rd[i][0] + k * (gLx + gUx)
             Fy = self.c[i] * rd[i][1] + k * (gLy + gUy)
             wx = xi[0] + ri[0] - u[0]
@@ -170,11 +167,10 @@ class Model:
         A, _, _ = self.mass_matrix(th)
         q = (v[0], v[1], w)
         T = 0.5 * sum(q[a] * A[a][b] * q[b] for a in range(3) for b in range(3))
-        mg = self.p["m"] * self.p["g"]
         V = 0.0
         for i in range(self.n):
             qx, qy = self.q_vec(u, th, r[i], self.xi[i])
-            V += mg * self.b[i] * (self.eta(math.hypot(*r[i])) + self.eta(math.hypot(qx, qy)))
+            V += self.weight[i] * (self.eta(math.hypot(*r[i])) + self.eta(math.hypot(qx, qy)))
         return T + V
 
     def cabinet_acc(self, x, ag, at_com=False):
@@ -188,7 +184,8 @@ class Model:
             sx = (j - 1 - self.N / 2.0) * lx + lx / 2.0
             sy = 0.0
             if at_com:
-                sx += self.e[0]; sy += self.e[1]
+                _, exj, eyj = self.cabinets[j - 1]
+                sx += exj; sy += eyj
             Rpx, Rpy = -s * sx - c * sy, c * sx - s * sy      # R' s
             Rppx, Rppy = -(c * sx - s * sy), -(s * sx + c * sy)  # R'' s = -R s
             ax = ag[0] + xd[3] + xd[5] * Rpx + w * w * Rppx

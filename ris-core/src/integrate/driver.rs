@@ -278,34 +278,26 @@ where
                                 // redo, often short, would only shrink the next step
                                 (flow, tk, h_next)
                             }
-                            Attempt::Rejected { h_next: h_short } => {
-                                // rare: the step ending on the kink failed its error test
-                                // where the step across it passed. Shorter steps from the
-                                // start would only creep up on the kink (each next one
-                                // crossing it again), so take the passed step again and
-                                // keep it up to the kink
+                            Attempt::Rejected { h_next } => {
+                                // rare: go on from the step's start with a shorter step
                                 stats.rejected += 1;
-                                s.restart_at(p, t_start, &y_start, &mut stats);
-                                if let Attempt::Rejected { .. } =
-                                    s.attempt(p, h_step, t_new, &mut stats)
-                                {
-                                    stats.rejected += 1;
-                                    h = h_short.min(0.5 * (tk - t_start));
-                                    continue;
-                                }
-                                stats.steps += 1;
-                                let flow = truncate_at_kink(
-                                    p, s, &mut kinks, tk, &mut y_buf, observer, &mut stats,
-                                );
-                                (flow, tk, h_next)
+                                h = h_next.min(0.5 * (tk - t_start));
+                                continue;
                             }
                         }
                     }
                     Some(tk) if tk < t_new => {
                         // keep the step up to the kink and start again there
-                        let flow = truncate_at_kink(
-                            p, s, &mut kinks, tk, &mut y_buf, observer, &mut stats,
-                        );
+                        s.dense().interpolate(tk, &mut y_buf);
+                        let flow = observer.step(&Truncated {
+                            inner: s.dense(),
+                            t: tk,
+                            y: &y_buf,
+                        });
+                        kinks.cross(p, tk, &y_buf);
+                        stats.kink_events += 1;
+                        s.restart_at(p, tk, &y_buf, &mut stats);
+                        s.kink_crossed();
                         (flow, tk, h_next)
                     }
                     _ => {
@@ -332,31 +324,6 @@ where
         t,
         y: s.y().to_vec(),
     })
-}
-
-/// Keeps the step just taken up to the kink at `tk` (its dense output truncated there),
-/// crosses the kink and restarts the stepper at it; returns what the observer says.
-#[allow(clippy::too_many_arguments)]
-fn truncate_at_kink<P: OdeProblem + ?Sized, S: Stepper + ?Sized, O: Observer + ?Sized>(
-    p: &P,
-    s: &mut S,
-    kinks: &mut Kinks,
-    tk: f64,
-    y_buf: &mut [f64],
-    observer: &mut O,
-    stats: &mut Stats,
-) -> std::ops::ControlFlow<()> {
-    s.dense().interpolate(tk, y_buf);
-    let flow = observer.step(&Truncated {
-        inner: s.dense(),
-        t: tk,
-        y: y_buf,
-    });
-    kinks.cross(p, tk, y_buf);
-    stats.kink_events += 1;
-    s.restart_at(p, tk, y_buf, stats);
-    s.kink_crossed();
-    flow
 }
 
 /// The shortest step that can be taken at time t: shorter ones underflow (t + h rounds to
