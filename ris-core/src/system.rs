@@ -253,12 +253,16 @@ impl System {
         if self.has_cabinet_list() {
             return self.per_cabinet.clone();
         }
-        let uniform = Cabinet {
+        vec![self.uniform_cabinet(); self.cabinets]
+    }
+
+    /// The cabinet the uniform fields describe (`cabinet_mass_kg`, `ex_m`, `ey_m`).
+    fn uniform_cabinet(&self) -> Cabinet {
+        Cabinet {
             mass_kg: self.cabinet_mass_kg,
             ex_m: self.ex_m,
             ey_m: self.ey_m,
-        };
-        vec![uniform; self.cabinets]
+        }
     }
 
     /// M = Σ m_j, the cabinets' total mass (kg).
@@ -334,12 +338,8 @@ impl System {
         if self.has_cabinet_list() {
             self.validate_cabinet_list()?;
         } else {
-            let uniform = Cabinet {
-                mass_kg: self.cabinet_mass_kg,
-                ex_m: self.ex_m,
-                ey_m: self.ey_m,
-            };
-            self.validate_cabinet(&uniform, ["cabinet_mass_kg", "ex_m", "ey_m"])?;
+            let fields = ["cabinet_mass_kg", "ex_m", "ey_m"];
+            self.validate_cabinet(&self.uniform_cabinet(), fields)?;
         }
         let b = &self.bowl;
         positive("bowl.radius_m", b.radius_m)?;
@@ -566,22 +566,19 @@ impl System {
                 .unwrap_or(0);
             Error::parse(name, line, "toml", e.message().trim().to_string())
         })?;
-        if sys.has_cabinet_list() {
-            let table: toml::Table = toml::from_str(text)
-                .map_err(|e| Error::parse(name, 0, "toml", e.message().trim().to_string()))?;
-            sys.agree_with_cabinet_list(&table).map_err(|e| match e {
-                Error::Invalid { field, message } => {
-                    Error::parse(name, line_of_field(text, &field), field, message)
-                }
-                other => other,
-            })?;
-        }
-        sys.validate().map_err(|e| match e {
+        // a field's error at the field's line in the file
+        let at_line = |e: Error| match e {
             Error::Invalid { field, message } => {
                 Error::parse(name, line_of_field(text, &field), field, message)
             }
             other => other,
-        })?;
+        };
+        if sys.has_cabinet_list() {
+            let table: toml::Table = toml::from_str(text)
+                .map_err(|e| Error::parse(name, 0, "toml", e.message().trim().to_string()))?;
+            sys.agree_with_cabinet_list(&table).map_err(at_line)?;
+        }
+        sys.validate().map_err(at_line)?;
         Ok(sys)
     }
 
@@ -875,7 +872,11 @@ mod tests {
         assert_eq!(System::from_toml_str(&agreeing, "t").unwrap(), s);
         let equal =
             "cabinet_mass_kg = 700.0\n[[cabinet]]\nmass_kg = 700.0\n[[cabinet]]\nmass_kg = 700.0\n";
-        assert_eq!(System::from_toml_str(equal, "t").unwrap().cabinets, 2);
+        let read = System::from_toml_str(equal, "t").unwrap();
+        assert_eq!(read.cabinets, 2);
+        // and write back to a file that reads back the same
+        let back = System::from_toml_str(&read.to_toml_commented(), "back").unwrap();
+        assert_eq!(back, read);
     }
 
     #[test]
