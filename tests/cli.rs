@@ -235,22 +235,38 @@ fn bench_rhs_prints_one_json_line_with_both_models() {
         code == "avx512",
         "{out}"
     );
-    // without a compiled model for N, only the generic one is timed
-    let (ok, out, err) = ris(&[
-        "bench",
-        "rhs",
-        "--cabinets",
-        "3",
-        "--seconds",
-        "0.01",
-        "--states",
-        "4",
-    ]);
-    assert!(ok, "{err}");
-    let j = json(&out);
+    // where the lane code runs, the any-N model is timed beside the unrolled one
+    let lanes = code != "portable";
+    assert_eq!(j["any_n_over_unrolled_rhs"].is_f64(), lanes, "{out}");
+    assert_eq!(j["compiled_model"], "compiled", "{out}");
+    // N = 3 has the any-N model only, N = 13 the generic model only
+    let bench = |n: &str| {
+        let args = [
+            "bench",
+            "rhs",
+            "--cabinets",
+            n,
+            "--seconds",
+            "0.01",
+            "--states",
+            "4",
+        ];
+        let (ok, out, err) = ris(&args);
+        assert!(ok, "{err}");
+        json(&out)
+    };
+    let j = bench("3");
+    assert_eq!(j["compiled_model"], "compiled-any", "{j}");
+    assert!(j["compiled_rhs_ns"].as_f64().unwrap() > 0.0, "{j}");
     assert!(
-        j["compiled_rhs_ns"].is_null() && j["compiled_code"].is_null(),
-        "{out}"
+        j["compiled_code"].is_null() && j["any_n_over_unrolled_rhs"].is_null(),
+        "{j}"
+    );
+    assert_eq!(j["any_n_rhs_ns"].is_f64(), lanes, "{j}");
+    let j = bench("13");
+    assert!(
+        j["compiled_rhs_ns"].is_null() && j["any_n_rhs_ns"].is_null(),
+        "{j}"
     );
     assert!(j["generic_rhs_ns"].as_f64().unwrap() > 0.0);
 }

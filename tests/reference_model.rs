@@ -2,7 +2,7 @@
 //! (tests/reference/: 106 states across N, eccentricity and bowl region, 20 of them with
 //! cabinets of their own masses and eccentricities).
 
-use ris_core::model::compiled::{Compiled1, Compiled2, Compiled4, Compiled8};
+use ris_core::model::compiled::{Compiled1, Compiled2, Compiled4, Compiled8, CompiledAny};
 use ris_core::{Cabinet, GenericModel, Model, System};
 use serde_json::Value;
 
@@ -91,4 +91,16 @@ fn compiled_models_agree_with_the_independent_reference() {
     n += check_model(|s| Compiled8::new(s).ok(), 1e-10);
     // N = 3 has no compiled model: every other case is covered
     assert_eq!(n, 106 - 20, "{n}");
+}
+
+#[test]
+fn the_any_n_model_agrees_with_the_independent_reference() {
+    // every case whose balls are massless, N = 3 too
+    let massless = cases()
+        .iter()
+        .filter(|c| system_of(c).balls.mass_kg == 0.0)
+        .count();
+    let n = check_model(|s| CompiledAny::new(s).ok(), 1e-10);
+    assert_eq!(n, massless);
+    assert!(n >= 80, "{n}");
 }

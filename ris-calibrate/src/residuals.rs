@@ -291,7 +291,7 @@ pub(crate) fn respond_input(
             return Err(Error::invalid(
                 "jacobian",
                 format!(
-                    "sensitivities need a compiled model's parameter Jacobian, and this ris-core has compiled models for N = {:?} only (this record has N = {}); use finite differences",
+                    "sensitivities need the parameter Jacobian of an unrolled compiled model, which this ris-core has for N = {:?} only (this record has N = {}); use finite differences",
                     ris_core::model::compiled_cabinets(),
                     sys.cabinets
                 ),

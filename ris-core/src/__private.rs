@@ -6,6 +6,6 @@
 pub use crate::bowl::BowlKernel;
 pub use crate::energy::Energy;
 pub use crate::linalg::Spd3;
-pub use crate::model::LaneCode;
+pub use crate::model::{GenericModel, LaneCode};
 pub use crate::nalgebra::DMatrix;
 pub use crate::{Error, Geometry, Model, Result, System};

@@ -45,6 +45,9 @@ pub struct Geometry {
     pub e: [f64; 2],
     /// I_O = Σ m_i |ξ_i|² (kg m²), Eq. (16).
     pub inertia_o: f64,
+    /// S = M e, the first moment of the cabinets' masses about O (kg m), summed in mirror
+    /// pairs ([`System::first_moment`]).
+    pub first_moment: [f64; 2],
     /// s_j, where cabinet j's acceleration is evaluated (top-frame, m).
     pub output_points: Vec<[f64; 2]>,
     /// θ_o = atan(2 r_o / max{l_y/2, N l_x/2}) (rad): Eq. (21) as docs/model.md reads it.
@@ -82,6 +85,7 @@ impl Geometry {
             .sum();
         let eccentricities: Vec<[f64; 2]> = cabinets.iter().map(|c| [c.ex_m, c.ey_m]).collect();
         let e = sys.centre_of_mass();
+        let first_moment = sys.first_moment();
         let output_points = (0..n_cab)
             .map(|j| {
                 let x = (j as f64 + 0.5 - 0.5 * n_cab as f64) * lx;
@@ -108,6 +112,7 @@ impl Geometry {
             total_mass,
             e,
             inertia_o,
+            first_moment,
             output_points,
             theta_o,
             bowl,
@@ -118,6 +123,13 @@ impl Geometry {
     /// 6 + 2n.
     pub fn n_states(&self) -> usize {
         crate::state::n_states(self.bearings)
+    }
+
+    /// [M, S_x, S_y, I_O]: the platform's mass, first moment and inertia about O, the
+    /// values of the symbols the compiled models' platform terms are written in.
+    pub fn mass_moments(&self) -> [f64; 4] {
+        let [sx, sy] = self.first_moment;
+        [self.total_mass, sx, sy, self.inertia_o]
     }
 
     /// I_G = I_O − M|e|², the inertia about the centre of mass (docs/model.md, erratum to Eq. 4).

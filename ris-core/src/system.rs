@@ -286,22 +286,15 @@ impl System {
         if !self.has_cabinet_list() {
             return [self.ex_m, self.ey_m];
         }
-        let (cabinets, n) = (&self.per_cabinet, self.per_cabinet.len());
-        let mut sx = 0.0;
-        for j in 0..n.div_ceil(2) {
-            let (c, k) = (&cabinets[j], n - 1 - j);
-            if k == j {
-                sx += c.mass_kg * c.ex_m;
-                continue;
-            }
-            let mirror = &cabinets[k];
-            let centre = (j as f64 + 0.5 - 0.5 * n as f64) * self.plank_spacing_m;
-            let moments = c.mass_kg * c.ex_m + mirror.mass_kg * mirror.ex_m;
-            sx += centre * (c.mass_kg - mirror.mass_kg) + moments;
-        }
-        let sy: f64 = cabinets.iter().map(|c| c.mass_kg * c.ey_m).sum();
+        let [sx, sy] = first_moment(&self.per_cabinet, self.plank_spacing_m);
         let m = self.total_mass_kg();
         [sx / m, sy / m]
+    }
+
+    /// S = M e = Σ_j m_j (c_j + e_j) (kg m), summed over the cabinets (listed, or the
+    /// uniform array's N equal ones) in mirror pairs as [`System::centre_of_mass`] says.
+    pub fn first_moment(&self) -> [f64; 2] {
+        first_moment(&self.cabinet_list(), self.plank_spacing_m)
     }
 
     /// n = 2(N + 1), the number of bearings.
@@ -816,6 +809,26 @@ fn line_in_cabinet_table(text: &str, rest: &str) -> usize {
         }
     }
     header
+}
+
+/// Σ_j m_j (c_j + e_j) of `cabinets` on planks `lx` apart, S_x in mirror pairs
+/// c_j (m_j − m_{N−1−j}) + m_j e_x,j + m_{N−1−j} e_x,N−1−j (c_{N−1−j} = −c_j).
+fn first_moment(cabinets: &[Cabinet], lx: f64) -> [f64; 2] {
+    let n = cabinets.len();
+    let mut sx = 0.0;
+    for j in 0..n.div_ceil(2) {
+        let (c, k) = (&cabinets[j], n - 1 - j);
+        if k == j {
+            sx += c.mass_kg * c.ex_m;
+            continue;
+        }
+        let mirror = &cabinets[k];
+        let centre = (j as f64 + 0.5 - 0.5 * n as f64) * lx;
+        let moments = c.mass_kg * c.ex_m + mirror.mass_kg * mirror.ex_m;
+        sx += centre * (c.mass_kg - mirror.mass_kg) + moments;
+    }
+    let sy: f64 = cabinets.iter().map(|c| c.mass_kg * c.ey_m).sum();
+    [sx, sy]
 }
 
 #[cfg(test)]

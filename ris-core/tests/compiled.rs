@@ -4,7 +4,8 @@
 //! simulations.
 
 use ris_core::integrate::NoObserver;
-use ris_core::model::compiled::{Compiled1, Compiled2, Compiled4, Compiled8};
+use ris_core::model::LaneCode;
+use ris_core::model::compiled::{Compiled1, Compiled2, Compiled4, Compiled8, CompiledAny};
 use ris_core::nalgebra::DMatrix;
 use ris_core::record::{Excitation, TablePulse};
 use ris_core::response::bearing_displacement_vector;
@@ -192,7 +193,17 @@ fn portable_rhs_agrees_with_generic_and_with_the_lane_code() {
 }
 
 fn agree_on_jacobian<M: Model>(make: fn(&System) -> ris_core::Result<M>, n: usize) {
+    agree_on_jacobian_within(make, n, Some(sparsity(n)));
+}
+
+/// [`agree_on_jacobian`], checking that `pattern` (if given) covers every nonzero.
+fn agree_on_jacobian_within<M: Model>(
+    make: fn(&System) -> ris_core::Result<M>,
+    n: usize,
+    pattern: Option<Vec<(usize, usize)>>,
+) {
     let mut rng = Rng(n as u64 * 104729);
+    let (mut entries, mut across_kinks) = (0usize, 0usize);
     for sys in systems(n).into_iter().step_by(3) {
         let fast = make(&sys).unwrap();
         let reference = GenericModel::new(&sys).unwrap();
@@ -217,10 +228,10 @@ fn agree_on_jacobian<M: Model>(make: fn(&System) -> ris_core::Result<M>, n: usiz
                 }
                 // the sparsity pattern covers every nonzero
                 let pattern: std::collections::HashSet<(usize, usize)> =
-                    sparsity(n).into_iter().collect();
+                    pattern.iter().flatten().copied().collect();
                 for i in 0..dim {
                     for j in 0..dim {
-                        if jd[(i, j)] != 0.0 {
+                        if jd[(i, j)] != 0.0 && !pattern.is_empty() {
                             assert!(
                                 pattern.contains(&(i, j)),
                                 "N={n}: ({i},{j}) = {} outside the pattern",
@@ -229,23 +240,26 @@ fn agree_on_jacobian<M: Model>(make: fn(&System) -> ris_core::Result<M>, n: usiz
                         }
                     }
                 }
-                // and central differences, to 1e-6 relative to each column's size
+                // and central differences, to 1e-6 relative to each column's size, where
+                // they converge: a difference over a bowl kink (the cone's edge, the lip)
+                // is not a derivative, and is told by a quarter step disagreeing
                 let mut fp = vec![0.0; dim];
                 let mut fm = vec![0.0; dim];
+                let mut quarter = vec![0.0; dim];
                 for j in 0..dim {
                     let col = (0..dim).fold(0.0f64, |m, i| m.max(jf[(i, j)].abs()));
                     let h = 1e-7 * (1.0 + x[j].abs());
-                    let mut xp = x.clone();
-                    let mut xm = x.clone();
-                    xp[j] += h;
-                    xm[j] -= h;
-                    fast.rhs(&xp, ag, &mut fp);
-                    fast.rhs(&xm, ag, &mut fm);
+                    central(&fast, &x, ag, (j, h), (&mut fp, &mut fm), &mut quarter);
                     for i in 0..dim {
                         let fd = (fp[i] - fm[i]) / (2.0 * h);
                         // truncation, and the rounding of f itself over 2h
                         let rounding = 4.0 * f64::EPSILON * fp[i].abs().max(fm[i].abs()) / h;
                         let tol = 1e-6 * col + 1e-12 * scale + rounding;
+                        entries += 1;
+                        if (fd - quarter[i]).abs() > tol {
+                            across_kinks += 1;
+                            continue;
+                        }
                         assert!(
                             (fd - jf[(i, j)]).abs() <= tol,
                             "N={n} {region:?} ({i},{j}): {} vs FD {fd}",
@@ -256,6 +270,36 @@ fn agree_on_jacobian<M: Model>(make: fn(&System) -> ris_core::Result<M>, n: usiz
             }
         }
     }
+    eprintln!("N = {n}: {across_kinks} of {entries} differences across kinks");
+    // a few states sit within 1e-7 of a kink, not many
+    assert!(
+        across_kinks * 100 < entries,
+        "N={n}: {across_kinks} of {entries} across kinks"
+    );
+}
+
+/// Central differences of `m`'s rhs in state `j` with step `h` into `fp`, `fm`, and the
+/// quotient with step h/4 into `quarter`.
+fn central<M: Model>(
+    m: &M,
+    x: &[f64],
+    ag: [f64; 2],
+    (j, h): (usize, f64),
+    (fp, fm): (&mut [f64], &mut [f64]),
+    quarter: &mut [f64],
+) {
+    let mut xs = x.to_vec();
+    let mut difference = |step: f64, up: &mut [f64], down: &mut [f64]| {
+        xs[j] = x[j] + step;
+        m.rhs(&xs, ag, up);
+        xs[j] = x[j] - step;
+        m.rhs(&xs, ag, down);
+    };
+    difference(h / 4.0, fp, fm);
+    for (q, (p, m)) in quarter.iter_mut().zip(fp.iter().zip(fm.iter())) {
+        *q = (p - m) / (0.5 * h);
+    }
+    difference(h, fp, fm);
 }
 
 fn sparsity(n: usize) -> Vec<(usize, usize)> {
@@ -433,4 +477,152 @@ fn wrong_n_is_a_clear_error() {
         e.contains("compiled for N = 4") && e.contains("N = 3"),
         "{e}"
     );
+}
+
+/// The any-N model for every N it serves in ris (1 to 12): ẋ against the generic model on
+/// thousands of states per N, uniform and unequal arrays.
+#[test]
+fn any_n_rhs_agrees_with_generic_for_every_n_to_12() {
+    for n in 1..=12 {
+        agree_on_rhs(CompiledAny::new, n);
+    }
+}
+
+/// The any-N model's state Jacobian against dual numbers and central differences, every
+/// N from 1 to 12 (odd N have a half group of bearings).
+#[test]
+fn any_n_jacobian_agrees_with_duals_and_differences_for_every_n_to_12() {
+    for n in 1..=12 {
+        let pattern = [1, 2, 4, 8].contains(&n).then(|| sparsity(n));
+        agree_on_jacobian_within(CompiledAny::new, n, pattern);
+    }
+}
+
+/// The loop over groups computes what the unrolled lane code computes: the same template
+/// and sums in the same order, its statics from `Geometry` instead of the parameters'
+/// expressions (equal to rounding).
+#[test]
+fn any_n_agrees_with_the_unrolled_models() {
+    fn check<M: Model>(fixed: &M, any: &CompiledAny, seed: u64) {
+        let n = fixed.geometry().cabinets;
+        let mut rng = Rng(31 * seed);
+        let dim = fixed.n_states();
+        let (mut a, mut b) = (vec![0.0; dim], vec![0.0; dim]);
+        let (mut ja, mut jb) = (DMatrix::zeros(dim, dim), DMatrix::zeros(dim, dim));
+        let mut worst = [0.0f64; 2];
+        for region in [Where::Centre, Where::NearZero, Where::Cone, Where::Lip] {
+            for _ in 0..100 {
+                let x = random_state(fixed, &mut rng, region);
+                let ag = [rng.range(-5.0, 5.0), rng.range(-5.0, 5.0)];
+                fixed.rhs(&x, ag, &mut a);
+                any.rhs(&x, ag, &mut b);
+                worst[0] = worst[0].max(normwise(&b, &a));
+                fixed.jacobian(&x, ag, &mut ja);
+                any.jacobian(&x, ag, &mut jb);
+                worst[1] = worst[1].max(normwise(jb.as_slice(), ja.as_slice()));
+                for (p, q) in ja.iter().zip(jb.iter()) {
+                    assert_eq!(*p == 0.0, *q == 0.0, "N = {n}: the same zeros");
+                }
+            }
+        }
+        eprintln!(
+            "N = {n}: any-N vs unrolled, rhs {:.1e}, Jacobian {:.1e}",
+            worst[0], worst[1]
+        );
+        assert!(worst[0] < 1e-13 && worst[1] < 1e-12, "N = {n}: {worst:?}");
+    }
+    for (k, sys) in [1, 2, 4, 8]
+        .into_iter()
+        .flat_map(|n| [System::with_cabinets(n), unequal(n, 2)])
+        .enumerate()
+    {
+        let n = sys.cabinets;
+        let any = CompiledAny::new(&sys).unwrap();
+        match n {
+            1 => check(&Compiled1::new(&sys).unwrap(), &any, k as u64),
+            2 => check(&Compiled2::new(&sys).unwrap(), &any, k as u64),
+            4 => check(&Compiled4::new(&sys).unwrap(), &any, k as u64),
+            _ => check(&Compiled8::new(&sys).unwrap(), &any, k as u64),
+        }
+    }
+}
+
+/// Without the lane code (CPUs without AVX2 and FMA) the any-N model is the generic model.
+#[test]
+fn any_n_without_lanes_runs_the_generic_code() {
+    let sys = unequal(5, 1);
+    let any = CompiledAny::new(&sys)
+        .unwrap()
+        .with_lane_code(LaneCode::Portable)
+        .unwrap();
+    assert_eq!(any.lane_code(), LaneCode::Portable);
+    let generic = GenericModel::new(&sys).unwrap();
+    let mut rng = Rng(5);
+    let dim = any.n_states();
+    let (mut a, mut b) = (vec![0.0; dim], vec![0.0; dim]);
+    let (mut ja, mut jb) = (DMatrix::zeros(dim, dim), DMatrix::zeros(dim, dim));
+    for _ in 0..50 {
+        let x = random_state(&generic, &mut rng, Where::Cone);
+        any.rhs(&x, [0.3, -0.2], &mut a);
+        generic.rhs(&x, [0.3, -0.2], &mut b);
+        assert_eq!(a, b);
+        assert!(any.jacobian(&x, [0.3, -0.2], &mut ja));
+        generic.jacobian(&x, [0.3, -0.2], &mut jb);
+        assert_eq!(ja, jb);
+    }
+}
+
+/// Whole simulations of arrays ris has no unrolled model for, against the generic model.
+#[test]
+fn any_n_simulations_agree_with_generic() {
+    let pulse = Excitation::new(TablePulse::default(), 1.0, 30.0);
+    let mut opts = SimOptions::new(8.0);
+    opts.step.tol = ris_core::integrate::Tolerances::new(1e-9, 1e-12);
+    opts.peak_sampling = ris_core::response::PeakSampling::Model;
+    for sys in [System::with_cabinets(3), unequal(5, 1), unequal(10, 0)] {
+        let n = sys.cabinets;
+        let a = simulate(
+            &GenericModel::new(&sys).unwrap(),
+            &pulse,
+            &opts,
+            &mut NoObserver,
+        )
+        .unwrap();
+        let b = simulate(
+            &CompiledAny::new(&sys).unwrap(),
+            &pulse,
+            &opts,
+            &mut NoObserver,
+        )
+        .unwrap();
+        let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
+        eprintln!(
+            "N={n}: d {:e} a {:e} θ {:e} x {:e}",
+            rel(b.peaks.d_max_m, a.peaks.d_max_m),
+            rel(b.peaks.a_max_m_per_s2, a.peaks.a_max_m_per_s2),
+            rel(b.peaks.theta_max_rad, a.peaks.theta_max_rad),
+            normwise(&b.final_state, &a.final_state)
+        );
+        // the thresholds of `whole_simulations_agree_to_the_integrators_tolerance`
+        assert!(rel(b.peaks.d_max_m, a.peaks.d_max_m) < 1e-6, "N={n}");
+        assert!(
+            rel(b.peaks.a_max_m_per_s2, a.peaks.a_max_m_per_s2) < 1e-6,
+            "N={n}"
+        );
+        assert!(
+            rel(b.peaks.theta_max_rad, a.peaks.theta_max_rad) < 1e-5,
+            "N={n}"
+        );
+        assert!(normwise(&b.final_state, &a.final_state) < 1e-5, "N={n}");
+    }
+}
+
+#[test]
+fn any_n_refuses_what_it_does_not_model() {
+    let mut sys = System::with_cabinets(3);
+    sys.balls.mass_kg = 0.5;
+    let e = CompiledAny::new(&sys).unwrap_err().to_string();
+    assert!(e.contains("balls.mass_kg") && e.contains("massless"), "{e}");
+    let e = CompiledAny::new(&System::with_cabinets(CompiledAny::MAX_CABINETS + 1));
+    assert!(e.unwrap_err().to_string().contains("cabinets"));
 }

@@ -1,7 +1,7 @@
-//! A user crate generates a model for an N that ris-core does not ship (N = 3) with the
-//! re-exported `ris_model!`, and uses it through the `Model` trait and the inherent
-//! fixed-size methods: the generated code needs nothing of ris-core but its public
-//! `__private` contract, and agrees with the generic model.
+//! A user crate generates a model for an N that ris-core does not ship unrolled (N = 3)
+//! with the re-exported `ris_model!`, and an any-N model, and uses them through the
+//! `Model` trait and the inherent fixed-size methods: the generated code needs nothing of
+//! ris-core but its public `__private` contract, and agrees with the generic model.
 
 use ris_core::{GenericModel, Model};
 
@@ -9,6 +9,35 @@ ris_core::ris_model! {
     /// A three-cabinet array, generated in the user's crate.
     pub struct Array3;
     cabinets = 3;
+}
+
+ris_core::ris_model! {
+    /// An array of any N, generated in the user's crate.
+    pub struct AnyArray;
+    cabinets = any;
+}
+
+#[test]
+fn an_any_n_model_generated_outside_ris_core_agrees_with_the_generic_one() {
+    for n in [3, 6] {
+        let mut sys = ris_core::System::with_cabinets(n);
+        sys.ex_m = 0.05;
+        let model = AnyArray::new(&sys).unwrap();
+        let generic = GenericModel::new(&sys).unwrap();
+        let mut x = vec![0.0; model.n_states()];
+        for (i, v) in x.iter_mut().enumerate() {
+            *v = 0.01 * ((i * 7 % 11) as f64 - 5.0);
+        }
+        let (mut a, mut b) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        model.rhs(&x, [0.4, -0.3], &mut a);
+        generic.rhs(&x, [0.4, -0.3], &mut b);
+        for (p, q) in a.iter().zip(&b) {
+            assert!(
+                (p - q).abs() <= 1e-12 * (1.0 + q.abs()),
+                "N = {n}: {p} vs {q}"
+            );
+        }
+    }
 }
 
 // the paper's balls: no rolling inertia unless asked for

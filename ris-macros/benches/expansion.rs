@@ -20,6 +20,9 @@
 // `#[test]` functions stripped: their imports go unused, as do items only the macro uses.
 
 #[allow(dead_code, unused_imports)]
+#[path = "../src/any_n.rs"]
+mod any_n;
+#[allow(dead_code, unused_imports)]
 #[path = "../src/emit/mod.rs"]
 mod emit;
 #[allow(dead_code, unused_imports)]

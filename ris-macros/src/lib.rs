@@ -37,6 +37,7 @@
 //! are the generated code's `unsafe` (under `#[allow(unsafe_code)]`, each with its
 //! `SAFETY` reason), so a crate using the macro may deny `unsafe_code` but not forbid it.
 
+mod any_n;
 mod emit;
 pub(crate) mod expr;
 mod mechanics;

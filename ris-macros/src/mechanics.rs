@@ -89,6 +89,13 @@ pub struct Template {
     pub platform_mass: [[Id; 3]; 3],
     /// b_p(θ, θ̇, ü_g): the platform's part of b.
     pub platform_forcing: [Id; 3],
+    /// A_p in the symbols M, S_x, S_y, I_O ([`Template::inertia`]), before their values
+    /// from the cabinets are substituted: the same for every N.
+    pub platform_mass_symbolic: [[Id; 3]; 3],
+    /// b_p in the symbols M, S_x, S_y, I_O.
+    pub platform_forcing_symbolic: [Id; 3],
+    /// The symbols M, S_x, S_y, I_O.
+    pub inertia: [Id; 4],
     /// A_b: one bearing's part of A (zero with massless balls).
     pub mass: [[Id; 3]; 3],
     /// b_b: one bearing's part of b.
@@ -536,10 +543,10 @@ fn template(
         vg: c.vg,
         ag: c.ag,
     };
-    let (platform_mass, platform_forcing, _) =
+    let (platform_mass_symbolic, platform_forcing_symbolic, _) =
         reduce(g, &platform_coords, platform_t, zero, zero, &[]);
-    let platform_mass = platform_mass.map(|row| row.map(|e| g.subst(e, inertia)));
-    let platform_forcing = platform_forcing.map(|e| g.subst(e, inertia));
+    let platform_mass = platform_mass_symbolic.map(|row| row.map(|e| g.subst(e, inertia)));
+    let platform_forcing = platform_forcing_symbolic.map(|e| g.subst(e, inertia));
     let tr = [g.symbol("tr_x"), g.symbol("tr_y")];
     let trd = [g.symbol("tr_x_d"), g.symbol("tr_y_d")];
     let trdd = [g.symbol("tr_x_dd"), g.symbol("tr_y_dd")];
@@ -578,6 +585,9 @@ fn template(
     Template {
         platform_mass,
         platform_forcing,
+        platform_mass_symbolic,
+        platform_forcing_symbolic,
+        inertia: arr.inertia,
         mass,
         forcing,
         rates: trate,

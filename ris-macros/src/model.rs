@@ -5,7 +5,7 @@ use crate::emit::{lanes, scalar};
 use crate::mechanics::{self, Derived};
 use crate::parameters;
 use crate::plan::{Array, Template};
-use crate::spec::Spec;
+use crate::spec::{Cabinets, Spec};
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
@@ -27,10 +27,19 @@ pub struct Sizes {
 }
 
 /// The macro's work: derive the equations (mechanics), plan the bearing template's and
-/// the whole array's code (plan), write it (emit) and assemble the model type.
+/// the whole array's code (plan), write it (emit) and assemble the model type; for
+/// `cabinets = any`, the any-N model of [`any_n`](crate::any_n).
 pub fn expand(spec: &Spec) -> (TokenStream, Sizes) {
+    match spec.cabinets {
+        Cabinets::Fixed(n) => expand_fixed(spec, n),
+        Cabinets::Any => crate::any_n::expand(spec),
+    }
+}
+
+/// The model of one N, every bearing unrolled.
+fn expand_fixed(spec: &Spec, cabinets: usize) -> (TokenStream, Sizes) {
     let mut d = mechanics::derive(mechanics::Options {
-        cabinets: spec.cabinets,
+        cabinets,
         ball_inertia: spec.ball_inertia,
     });
     let ns = d.state.len();
@@ -104,7 +113,7 @@ impl Model<'_> {
         let Spec {
             attrs, vis, name, ..
         } = self.spec;
-        let (cabinets, n, ns) = (self.spec.cabinets, self.d.bearings(), self.ns);
+        let (cabinets, n, ns) = (self.d.opts.cabinets, self.d.bearings(), self.ns);
         let doc = format!(
             "The RIS array with N = {cabinets} cabinets ({n} bearings, {ns} states){}, its equations of motion derived from the Lagrangian by `ris_model!`.",
             if self.spec.ball_inertia {
@@ -132,11 +141,7 @@ impl Model<'_> {
     /// The associated constants.
     fn constants(&self, sparsity: &[(u16, u16)]) -> TokenStream {
         let (g, ns) = (&self.d.g, self.ns);
-        let Spec {
-            cabinets,
-            ball_inertia,
-            ..
-        } = self.spec;
+        let (cabinets, ball_inertia) = (self.d.opts.cabinets, self.spec.ball_inertia);
         let np = self.d.sym.params.len();
         let param_names: Vec<String> = (self.d.sym.params.iter())
             .map(|p| g.symbols[g.sym_index(*p).unwrap() as usize].name.clone())
@@ -167,7 +172,7 @@ impl Model<'_> {
     /// `new`, which fills `params` (in [`parameters`]' order) and computes the hoisted
     /// values and the lanes' statics; `params`; `precompute`.
     fn constructor(&self, precompute: &TokenStream) -> TokenStream {
-        let Spec { name, cabinets, .. } = self.spec;
+        let (name, cabinets) = (&self.spec.name, self.d.opts.cabinets);
         let (n, np, npre) = (self.d.bearings(), self.d.sym.params.len(), self.npre);
         let platform_params = parameters::PLATFORM
             .iter()
@@ -221,7 +226,7 @@ impl Model<'_> {
     /// With ball inertia, the ball's parameters after the damping; without, the check
     /// that the system's balls are massless.
     fn ball_params(&self) -> TokenStream {
-        let Spec { name, cabinets, .. } = self.spec;
+        let (name, cabinets) = (&self.spec.name, self.d.opts.cabinets);
         let n = self.d.bearings();
         if self.spec.ball_inertia {
             let first = parameters::PLATFORM.len() + parameters::CABINET.len() * cabinets;

@@ -282,8 +282,25 @@ pub struct Template {
 }
 
 impl Template {
-    /// Differentiates the template and plans its code.
+    /// Differentiates the template and plans its code, the platform's terms with the
+    /// values of M, S and I_O from `d`'s cabinets (the code of one N).
     pub fn new(d: &mut Derived) -> Self {
+        let t = &d.template;
+        let platform = entries(&t.platform_mass, t.platform_forcing);
+        Self::with_platform(d, platform)
+    }
+
+    /// The template planned with the platform's terms in the symbols M, S and I_O, whose
+    /// values the code reads: the code of any N.
+    pub fn any_n(d: &mut Derived) -> Self {
+        let t = &d.template;
+        let platform = entries(&t.platform_mass_symbolic, t.platform_forcing_symbolic);
+        Self::with_platform(d, platform)
+    }
+
+    /// Differentiates the template and the platform's nine entries `platform`, and plans
+    /// their code.
+    fn with_platform(d: &mut Derived, platform: Vec<Id>) -> Self {
         let t = d.template.clone();
         let pvars: Vec<Id> = d.state[..6].to_vec();
         let g = &mut d.g;
@@ -292,7 +309,6 @@ impl Template {
             .enumerate()
             .filter(|(_, id)| !g.is_zero(*id))
             .collect();
-        let platform = entries(&t.platform_mass, t.platform_forcing);
         let vars: Vec<Id> = pvars.iter().copied().chain(t.r).collect();
         let sum_ids: Vec<Id> = sums.iter().map(|(_, id)| *id).collect();
         let d_sums = gradients(g, &sum_ids, &vars);

@@ -5,7 +5,7 @@ use anyhow::Result;
 use ris_core::Model;
 use ris_core::kinematics::{Rotation, ball_and_contact};
 use ris_core::model::{
-    COMPILED_CABINETS, LaneCode, ModelChoice, ModelVisitor, representative_states, with_model,
+    ANY_N_MAX_CABINETS, LaneCode, ModelChoice, ModelVisitor, representative_states, with_model,
 };
 use ris_core::nalgebra::DMatrix;
 use ris_core::state::THETA;
@@ -139,6 +139,65 @@ fn kernel_floor(geom: &ris_core::Geometry, states: &[Vec<f64>], seconds: f64) ->
 }
 
 /// What [`other_rhs_codes`] measures.
+/// Per-call times (ns) of the compiled any-N model's rhs and Jacobian, where it runs its
+/// lane code, and of the unrolled model's where ris ships one: measured in alternating
+/// rounds, so that the two see the same machine; the fastest round of each, and the
+/// median over the rounds of the ratio any-N / unrolled.
+#[derive(Clone, Copy, Debug)]
+struct AnyN {
+    rhs: f64,
+    jacobian: f64,
+    unrolled: Option<(f64, f64)>,
+    ratio: Option<(f64, f64)>,
+}
+
+fn any_n_times(sys: &ris_core::System, states: &[Vec<f64>], seconds: f64) -> Result<Option<AnyN>> {
+    use ris_core::model::compiled::CompiledAny;
+    if sys.cabinets > ANY_N_MAX_CABINETS || LaneCode::detect() == LaneCode::Portable {
+        return Ok(None);
+    }
+    let any = ris_core::AnyModel::CompiledAny(CompiledAny::new(sys)?);
+    let unrolled = ris_core::AnyModel::with_choice(sys, ModelChoice::Compiled)?;
+    let unrolled = (unrolled.name() == "compiled").then_some(unrolled);
+    const ROUNDS: usize = 21;
+    let round = seconds / ROUNDS as f64;
+    let timer = || Timer {
+        states,
+        seconds: round,
+    };
+    let (mut times, mut ratios) = (Vec::new(), Vec::new());
+    for _ in 0..ROUNDS {
+        let (r, j, _) = any.visit(timer());
+        times.push((r, j));
+        if let Some(u) = &unrolled {
+            let (ur, uj, _) = u.visit(timer());
+            ratios.push((r, j, ur, uj));
+        }
+    }
+    let fastest = |v: &mut dyn Iterator<Item = f64>| v.fold(f64::MAX, f64::min);
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let has_unrolled = !ratios.is_empty();
+    Ok(Some(AnyN {
+        rhs: fastest(&mut times.iter().map(|t| t.0)),
+        jacobian: fastest(&mut times.iter().map(|t| t.1)),
+        unrolled: has_unrolled.then(|| {
+            (
+                fastest(&mut ratios.iter().map(|t| t.2)),
+                fastest(&mut ratios.iter().map(|t| t.3)),
+            )
+        }),
+        ratio: has_unrolled.then(|| {
+            (
+                median(ratios.iter().map(|t| t.0 / t.2).collect()),
+                median(ratios.iter().map(|t| t.1 / t.3).collect()),
+            )
+        }),
+    }))
+}
+
 #[derive(Clone, Copy, Debug)]
 struct OtherCodes {
     /// ns per call of the scalar rhs.
@@ -209,12 +268,14 @@ fn rhs(a: RhsArgs) -> Result<()> {
         seconds: a.seconds,
     };
     let (g_rhs, g_jac, _) = with_model(&sys, ModelChoice::Generic, timer())?;
-    let compiled = if COMPILED_CABINETS.contains(&sys.cabinets) {
+    let compiled = if sys.cabinets <= ANY_N_MAX_CABINETS {
         Some(with_model(&sys, ModelChoice::Compiled, timer())?)
     } else {
         None
     };
     let (c_rhs, c_jac) = compiled.map_or((None, None), |(r, j, _)| (Some(r), Some(j)));
+    let any_n = any_n_times(&sys, &states, a.seconds)?;
+    let any_vs_unrolled = any_n.and_then(|a| a.ratio);
     let others = other_rhs_codes(&sys, &states, a.seconds)?;
     let portable_rhs = others.map(|o| o.portable_rhs);
     let avx2 = others.and_then(|o| o.avx2);
@@ -231,6 +292,13 @@ fn rhs(a: RhsArgs) -> Result<()> {
         "compiled_jacobian_in_rhs_calls": c_jac.zip(c_rhs).map(|(j, r)| j / r),
         "generic_jacobian": "dual numbers, one column per pass",
         "compiled_code": code,
+        "compiled_model": compiled.map(|(_, _, name)| name),
+        "any_n_rhs_ns": any_n.map(|a| a.rhs),
+        "any_n_jacobian_ns": any_n.map(|a| a.jacobian),
+        "unrolled_rhs_ns_alternating": any_n.and_then(|a| a.unrolled.map(|u| u.0)),
+        "unrolled_jacobian_ns_alternating": any_n.and_then(|a| a.unrolled.map(|u| u.1)),
+        "any_n_over_unrolled_rhs": any_vs_unrolled.map(|r| r.0),
+        "any_n_over_unrolled_jacobian": any_vs_unrolled.map(|r| r.1),
         "compiled_portable_rhs_ns": portable_rhs,
         "compiled_avx2_rhs_ns": avx2.map(|a| a.0),
         "compiled_avx2_jacobian_ns": avx2.map(|a| a.1),

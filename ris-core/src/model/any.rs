@@ -2,22 +2,28 @@
 //! otherwise, behind one type.
 
 #[cfg(feature = "compiled-models")]
-use super::compiled::{Compiled1, Compiled2, Compiled4, Compiled8};
-use super::{GenericModel, Model, ModelChoice, ModelVisitor, compiled_cabinets};
+use super::compiled::{Compiled1, Compiled2, Compiled4, Compiled8, CompiledAny};
+use super::{
+    ANY_N_MAX_CABINETS, GenericModel, LaneCode, Model, ModelChoice, ModelVisitor, compiled_cabinets,
+};
 use crate::energy::Energy;
 use crate::error::{Error, Result};
 use crate::geometry::Geometry;
 use crate::system::System;
 use nalgebra::DMatrix;
 
-/// The model of a system: the compiled model where ris ships one for its N (with the
-/// `compiled-models` feature, on by default), the generic reference model otherwise.
+/// The model of a system (with the `compiled-models` feature, on by default): the
+/// unrolled compiled model for N = 1, 2, 4 and 8; the compiled any-N model, its bearing
+/// template looped over the bearings, for the other N up to [`ANY_N_MAX_CABINETS`] on
+/// CPUs with AVX2 and FMA; the generic reference model otherwise.
 ///
 /// ```
 /// use ris_core::{AnyModel, Model, System};
 ///
-/// let model = AnyModel::new(&System::with_cabinets(3))?;
-/// assert_eq!(model.name(), "generic"); // ris ships N = 1, 2, 4, 8 compiled
+/// let model = AnyModel::new(&System::with_cabinets(4))?;
+/// assert_eq!(model.name(), "compiled");
+/// let model = AnyModel::new(&System::with_cabinets(13))?;
+/// assert_eq!(model.name(), "generic"); // more than 12 cabinets
 /// # Ok::<(), ris_core::Error>(())
 /// ```
 #[derive(Clone, Debug)]
@@ -40,6 +46,9 @@ pub enum AnyModel {
     /// The compiled eight-cabinet model.
     #[cfg(feature = "compiled-models")]
     Compiled8(Compiled8),
+    /// The compiled any-N model.
+    #[cfg(feature = "compiled-models")]
+    CompiledAny(CompiledAny),
 }
 
 /// Calls `$body` with `$m` bound to the model inside `$self`, whatever its type.
@@ -55,6 +64,8 @@ macro_rules! dispatch {
             AnyModel::Compiled4($m) => $body,
             #[cfg(feature = "compiled-models")]
             AnyModel::Compiled8($m) => $body,
+            #[cfg(feature = "compiled-models")]
+            AnyModel::CompiledAny($m) => $body,
         }
     };
 }
@@ -65,17 +76,24 @@ impl AnyModel {
         Self::with_choice(sys, ModelChoice::Auto)
     }
 
-    /// The model `choice` asks for; [`ModelChoice::Compiled`] is an error (naming `model`)
-    /// when ris ships no compiled model for N.
+    /// The model `choice` asks for. [`ModelChoice::Auto`] takes the compiled any-N model
+    /// only where the CPU runs its lane code (elsewhere it would run the generic model's
+    /// code); [`ModelChoice::Compiled`] takes it on any CPU, and is an error (naming
+    /// `model`) for N above [`ANY_N_MAX_CABINETS`] or without the compiled models.
     pub fn with_choice(sys: &System, choice: ModelChoice) -> Result<Self> {
-        let has_compiled = compiled_cabinets().contains(&sys.cabinets);
-        if choice == ModelChoice::Generic || (choice == ModelChoice::Auto && !has_compiled) {
-            return Ok(Self::Generic(GenericModel::new(sys)?));
+        let unrolled = compiled_cabinets().contains(&sys.cabinets);
+        let any_n = cfg!(feature = "compiled-models") && sys.cabinets <= ANY_N_MAX_CABINETS;
+        let lanes = LaneCode::detect() != LaneCode::Portable;
+        match choice {
+            ModelChoice::Generic => Ok(Self::Generic(GenericModel::new(sys)?)),
+            ModelChoice::Auto if !(unrolled || any_n && lanes) => {
+                Ok(Self::Generic(GenericModel::new(sys)?))
+            }
+            _ => Self::compiled(sys),
         }
-        Self::compiled(sys)
     }
 
-    /// The compiled model for `sys`'s N.
+    /// The compiled model for `sys`'s N: unrolled where ris ships one, else the any-N one.
     fn compiled(sys: &System) -> Result<Self> {
         match sys.cabinets {
             #[cfg(feature = "compiled-models")]
@@ -86,6 +104,8 @@ impl AnyModel {
             4 => Ok(Self::Compiled4(Compiled4::new(sys)?)),
             #[cfg(feature = "compiled-models")]
             8 => Ok(Self::Compiled8(Compiled8::new(sys)?)),
+            #[cfg(feature = "compiled-models")]
+            n if n <= ANY_N_MAX_CABINETS => Ok(Self::CompiledAny(CompiledAny::new(sys)?)),
             n => Err(no_compiled_model(n)),
         }
     }
@@ -103,7 +123,7 @@ fn no_compiled_model(n: usize) -> Error {
     let which = if shipped.is_empty() {
         "ris-core was built without its compiled models (the `compiled-models` feature)".to_string()
     } else {
-        format!("ris ships N = {shipped:?}")
+        format!("ris compiles N = 1 to {ANY_N_MAX_CABINETS}")
     };
     Error::invalid(
         "model",

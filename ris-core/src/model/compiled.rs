@@ -29,6 +29,13 @@ ris_macros::ris_model! {
     cabinets = 8;
 }
 
+ris_macros::ris_model! {
+    /// The compiled array of any N: the bearing template in a loop over groups of four
+    /// bearings (the N ris ships no unrolled model for, up to 12).
+    pub struct CompiledAny;
+    cabinets = any;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -26,7 +26,7 @@ use nalgebra::DMatrix;
 
 /// An RIS array model: ẋ = f(x, ü_g).
 pub trait Model: Send + Sync {
-    /// A short name for outputs ("generic", "compiled").
+    /// A short name for outputs ("generic", "compiled", "compiled-any").
     fn name(&self) -> &'static str;
     /// The derived geometry and parameters the model was built from.
     fn geometry(&self) -> &Geometry;
@@ -85,11 +85,17 @@ impl<M: Model + ?Sized> Model for &M {
     }
 }
 
-/// The N for which ris-core ships compiled models (with the `compiled-models` feature).
+/// The N for which ris-core ships unrolled compiled models, with their parameter
+/// Jacobians (with the `compiled-models` feature).
 pub const COMPILED_CABINETS: [usize; 4] = [1, 2, 4, 8];
 
-/// The N for which this build of ris-core has compiled models: [`COMPILED_CABINETS`] with
-/// the `compiled-models` feature, none without it.
+/// The largest N [`AnyModel`] runs compiled: the other N up to it run the compiled any-N
+/// model (`compiled::CompiledAny`, the rhs and state Jacobian only); larger arrays run the
+/// generic model.
+pub const ANY_N_MAX_CABINETS: usize = 12;
+
+/// The N for which this build of ris-core has unrolled compiled models (with parameter
+/// Jacobians): [`COMPILED_CABINETS`] with the `compiled-models` feature, none without it.
 pub fn compiled_cabinets() -> &'static [usize] {
     if cfg!(feature = "compiled-models") {
         &COMPILED_CABINETS

@@ -71,9 +71,10 @@ pub fn factor_and_solve(entries: &[TokenStream]) -> TokenStream {
     }
 }
 
-/// The start of a column-major state Jacobian `js`: zero, but for ∂ẋ_k/∂x_{k+3} = 1 (the
-/// platform's positions are rates of its velocities).
-pub fn jacobian_start(ns: usize) -> TokenStream {
+/// The start of a column-major state Jacobian `js` of `ns` states (a literal, or a
+/// variable in the any-N code): zero, but for ∂ẋ_k/∂x_{k+3} = 1 (the platform's positions
+/// are rates of its velocities).
+pub fn jacobian_start(ns: &TokenStream) -> TokenStream {
     quote! {
         js.fill(0.0);
         js[3 * #ns] = 1.0;
@@ -94,6 +95,28 @@ pub fn platform_rows() -> TokenStream {
     }
 }
 
+/// Where a column of a column-major array starts.
+#[derive(Clone, Copy, Debug)]
+pub enum Offset {
+    /// At a fixed index.
+    Fixed(usize),
+    /// At column `k` of an array of `ns` rows, `ns` a variable (the any-N code).
+    Column(usize),
+}
+
+impl Offset {
+    /// The index of row `r` of the column.
+    fn row(self, r: usize) -> TokenStream {
+        match self {
+            Offset::Fixed(at) => {
+                let i = at + r;
+                quote!(#i)
+            }
+            Offset::Column(k) => quote!(#r + #k * ns),
+        }
+    }
+}
+
 /// One column of the platform rows of a Jacobian: solves A c = ∂b/∂ξ − (∂A/∂ξ) p̈ and
 /// stores c in rows 3..6 of the column-major array `out` from `offset`, given the entries
 /// of ∂b/∂ξ (`db(k)`, k = 0..3) and of ∂A/∂ξ's upper triangle (`da(e)`, e indexing
@@ -102,7 +125,7 @@ pub fn solve_column(
     db: impl Fn(usize) -> Option<TokenStream>,
     da: impl Fn(usize) -> Option<TokenStream>,
     out: &Ident,
-    offset: usize,
+    offset: Offset,
 ) -> TokenStream {
     let rows: Vec<TokenStream> = (0..3)
         .map(|k| {
@@ -120,7 +143,7 @@ pub fn solve_column(
         })
         .collect();
     let (r0, r1, r2) = (&rows[0], &rows[1], &rows[2]);
-    let (i3, i4, i5) = (3 + offset, 4 + offset, 5 + offset);
+    let (i3, i4, i5) = (offset.row(3), offset.row(4), offset.row(5));
     quote! {
         let c = lu.solve([#r0, #r1, #r2]);
         #out[#i3] = c[0];

@@ -8,7 +8,9 @@
 //! The platform system A p̈ = b is solved numerically (LDLᵀ, `Spd3`); the Jacobians reuse
 //! the factorisation: ∂p̈/∂x_j = A⁻¹(∂b/∂x_j − ∂A/∂x_j p̈).
 
-use crate::emit::{Kernel, factor_and_solve, jacobian_start, lit, platform_rows, solve_column};
+use crate::emit::{
+    Kernel, Offset, factor_and_solve, jacobian_start, lit, platform_rows, solve_column,
+};
 use crate::expr::{Graph, Id, Node, Prim};
 use crate::plan::{Array, Plan};
 use proc_macro2::TokenStream;
@@ -359,7 +361,7 @@ fn jacobian(s: &Scalar, array: &Array, ns: usize) -> (TokenStream, Vec<(u16, u16
         .collect();
     let work = work_array(&slots);
     sparsity.sort_unstable();
-    let start = jacobian_start(ns);
+    let start = jacobian_start(&quote!(#ns));
     let body = quote! {
         let pre = &self.pre;
         let kern = &self.kern;
@@ -397,7 +399,7 @@ fn jacobian_column(
             |k| nonzero(d_f[k][j]),
             |e| nonzero(d_a[e][j]),
             &js,
-            j * ns,
+            Offset::Fixed(j * ns),
         ));
         sparsity.extend((3..6).map(|r| (r as u16, j as u16)));
     }
@@ -422,8 +424,14 @@ fn param_jacobian(s: &Scalar, array: &Array, ns: usize) -> TokenStream {
     let nonzero = |id: Id| (!g.is_zero(id)).then(|| s.value(id, &slots));
     let (pf, pa) = (&array.p_forcing, &array.p_mass);
     let os = format_ident!("os");
-    let columns = (0..array.p_symbols.len())
-        .map(|k| solve_column(|r| nonzero(pf[r][k]), |e| nonzero(pa[e][k]), &os, k * ns));
+    let columns = (0..array.p_symbols.len()).map(|k| {
+        solve_column(
+            |r| nonzero(pf[r][k]),
+            |e| nonzero(pa[e][k]),
+            &os,
+            Offset::Fixed(k * ns),
+        )
+    });
     quote! {
         let pre = &self.pre;
         let kern = &self.kern;
