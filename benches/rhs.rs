@@ -1,5 +1,5 @@
 //! Time per call of the right-hand side ẋ = f(x, ü_g) and of the state Jacobian ∂f/∂x,
-//! compiled (`ris_model!`) against generic, for N = 1, 2, 4, 8.
+//! compiled (`ris_model!`) against generic, for N = 1 to 12.
 //!
 //! Each iteration is one pass over the same 96 states from
 //! `ris_core::model::representative_states` (spread over the spherical centre, the cone and
@@ -9,10 +9,12 @@
 //! `compiled` runs the best code the CPU has (`LaneCode`: the bearings four at a time in
 //! AVX2 lanes, compiled with AVX-512VL's 32 registers where the CPU has them);
 //! `compiled-avx2` is the AVX2 copy of the same lane code (timed on AVX-512 CPUs only);
-//! `compiled-portable` the scalar code CPUs without AVX2 run.
+//! `compiled-portable` the scalar code CPUs without AVX2 run; `compiled-any` the any-N
+//! model (`CompiledAny`, the same lane code looped over the bearings; where the CPU runs
+//! it), the compiled model of N = 3, 5-7 and 9-12.
 //!
 //! Groups `rhs/N=<N>` and `jacobian/N=<N>`, functions `compiled`, `compiled-avx2`,
-//! `compiled-portable` and `generic`:
+//! `compiled-portable`, `compiled-any` and `generic`:
 //!
 //! ```sh
 //! cargo bench --bench rhs
@@ -23,7 +25,7 @@
 
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
-use ris_core::model::compiled::{Compiled1, Compiled2, Compiled4, Compiled8};
+use ris_core::model::compiled::{Compiled1, Compiled2, Compiled4, Compiled8, CompiledAny};
 use ris_core::model::{LaneCode, representative_states};
 use ris_core::nalgebra::DMatrix;
 use ris_core::{GenericModel, Geometry, Model, System};
@@ -115,6 +117,10 @@ fn bench_n<M: Model>(
             }
         })
     });
+    let any = any_n(sys);
+    if let Some(m) = &any {
+        bench_rhs(&mut g, "compiled-any", m, &states);
+    }
     bench_rhs(&mut g, "generic", &generic, &states);
     g.finish();
 
@@ -133,8 +139,42 @@ fn bench_n<M: Model>(
             }
         })
     });
+    if let Some(m) = &any {
+        bench_jacobian(&mut g, "compiled-any", m, &states);
+    }
     bench_jacobian(&mut g, "generic", &generic, &states);
     g.finish();
+}
+
+/// The any-N model of `sys`, where the CPU runs its lane code.
+fn any_n(sys: &System) -> Option<CompiledAny> {
+    let m = CompiledAny::new(sys).expect("the default system is valid");
+    (m.lane_code() != LaneCode::Portable).then_some(m)
+}
+
+/// The N without an unrolled model: the any-N model against the generic one.
+fn any_n_models(c: &mut Criterion) {
+    for n in [3, 5, 6, 7, 9, 10, 11, 12] {
+        let sys = System::with_cabinets(n);
+        let generic = GenericModel::new(&sys).expect("the default system is valid");
+        let geom = Geometry::new(&sys).expect("the default system is valid");
+        let states = representative_states(&geom, STATES, 1);
+        let any = any_n(&sys);
+        let mut g = c.benchmark_group(format!("rhs/N={n}"));
+        configure(&mut g);
+        if let Some(m) = &any {
+            bench_rhs(&mut g, "compiled-any", m, &states);
+        }
+        bench_rhs(&mut g, "generic", &generic, &states);
+        g.finish();
+        let mut g = c.benchmark_group(format!("jacobian/N={n}"));
+        configure(&mut g);
+        if let Some(m) = &any {
+            bench_jacobian(&mut g, "compiled-any", m, &states);
+        }
+        bench_jacobian(&mut g, "generic", &generic, &states);
+        g.finish();
+    }
 }
 
 fn models(c: &mut Criterion) {
@@ -162,5 +202,5 @@ fn models(c: &mut Criterion) {
     bench!(Compiled8, 8);
 }
 
-criterion_group!(benches, models);
+criterion_group!(benches, models, any_n_models);
 criterion_main!(benches);

@@ -89,7 +89,7 @@ fn compiled_models_agree_with_the_independent_reference() {
     n += check_model(|s| Compiled2::new(s).ok(), 1e-10);
     n += check_model(|s| Compiled4::new(s).ok(), 1e-10);
     n += check_model(|s| Compiled8::new(s).ok(), 1e-10);
-    // N = 3 has no compiled model: every other case is covered
+    // N = 3 has no unrolled model: every other case is covered
     assert_eq!(n, 106 - 20, "{n}");
 }
 

@@ -12,6 +12,13 @@
 //!     // ball_inertia = true;   // give the balls mass and rotational inertia
 //! }
 //! let model = Array3::new(&ris_core::System::with_cabinets(3))?;
+//!
+//! ris_macros::ris_model! {
+//!     /// Any N, chosen when the model is built.
+//!     pub struct AnyArray;
+//!     cabinets = any;
+//! }
+//! let model = AnyArray::new(&ris_core::System::with_cabinets(10))?;
 //! ```
 //!
 //! The macro is one pipeline of ordinary modules, each stage in its own file:
@@ -26,7 +33,8 @@
 //! - `emit`: the code, by the scalar backend (every bearing unrolled: the construction and
 //!   the code for CPUs without AVX2 and FMA) and the lane backend (the template four
 //!   bearings at a time in AVX2 lanes);
-//! - `model`: the type and its `ris_core::Model` implementation, assembled.
+//! - `model`: the type and its `ris_core::Model` implementation, assembled; `any_n`, the
+//!   same for `cabinets = any` (the lane code in a loop over groups of bearings).
 //!
 //! `parameters` is the one table of the run-time parameters' order. The generated code
 //! names ris-core only through `::ris_core::__private`, the contract between the two
@@ -48,8 +56,9 @@ mod spec;
 
 use proc_macro::TokenStream;
 
-/// Generates an RIS array model for a fixed number of cabinets: `[attributes] [vis] struct
-/// Name; cabinets = N; [ball_inertia = true|false;]`.
+/// Generates an RIS array model for a fixed number of cabinets, or for any number chosen
+/// when the model is built: `[attributes] [vis] struct Name; cabinets = N | any;
+/// [ball_inertia = true|false;]`.
 #[proc_macro]
 pub fn ris_model(input: TokenStream) -> TokenStream {
     match syn::parse::<spec::Spec>(input) {

@@ -160,3 +160,33 @@ impl Model for AnyModel {
         dispatch!(self, m => m.energy(x))
     }
 }
+
+#[cfg(all(test, feature = "compiled-models"))]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_n_to_12_has_a_compiled_model_and_larger_arrays_the_generic_one() {
+        let lanes = LaneCode::detect() != LaneCode::Portable;
+        for n in 1..=13 {
+            let sys = System::with_cabinets(n);
+            let auto = AnyModel::new(&sys).unwrap().name();
+            let compiled = AnyModel::with_choice(&sys, ModelChoice::Compiled);
+            let expect = match n {
+                1 | 2 | 4 | 8 => "compiled",
+                13 => "generic",
+                _ if lanes => "compiled-any",
+                _ => "generic",
+            };
+            assert_eq!(auto, expect, "N = {n}");
+            match n {
+                1 | 2 | 4 | 8 => assert_eq!(compiled.unwrap().name(), "compiled"),
+                13 => {
+                    let e = compiled.unwrap_err().to_string();
+                    assert!(e.contains("model") && e.contains("N = 13"), "{e}");
+                }
+                _ => assert_eq!(compiled.unwrap().name(), "compiled-any", "N = {n}"),
+            }
+        }
+    }
+}

@@ -3,7 +3,10 @@
 //! AVX2 lanes.
 //!
 //! The bearings go in groups of four (the last group of two when n = 2(N + 1) is not a
-//! multiple of four), every group unrolled with its offsets fixed. A group's ball
+//! multiple of four), every group unrolled with its offsets fixed ([`generate`]), or, for
+//! the any-N model, one group's code in a loop over the groups with its offsets computed
+//! at run time ([`generate_any_n`]; the first and the half group and the platform's terms
+//! as straight-line code before the loop). A group's ball
 //! coordinates are two unaligned loads, [x₁ y₁ x₂ y₂] and [x₃ y₃ x₄ y₄], de-interleaved by
 //! `unpacklo`/`unpackhi` into [x₁ x₃ x₂ x₄] and [y₁ y₃ y₂ y₄]; so a group's lanes hold its
 //! bearings in the order (1, 3, 2, 4), and the ball rates re-interleave with the same two
