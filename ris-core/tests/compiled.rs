@@ -441,31 +441,37 @@ fn whole_simulations_agree_to_the_integrators_tolerance() {
             ),
         }
         .unwrap();
-        let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
-        eprintln!(
-            "N={n}: d {:e} a {:e} θ {:e} x {:e}",
-            rel(b.peaks.d_max_m, a.peaks.d_max_m),
-            rel(b.peaks.a_max_m_per_s2, a.peaks.a_max_m_per_s2),
-            rel(b.peaks.theta_max_rad, a.peaks.theta_max_rad),
-            normwise(&b.final_state, &a.final_state)
-        );
-        // Two runs at rtol 1e-9 whose right-hand sides differ in the last bits take different
-        // steps; through 8 s of rotating motion their states drift apart (measured ~1e-10
-        // with the AVX2 lane code; the thresholds leave room for the portable code). With
-        // the accelerations sampled from the interpolant's derivative instead of the rhs,
-        // a_max would differ by up to 6e-5 at N = 1: its peak sits on a bowl kink, where the
-        // two runs' interpolants differ by their interpolation errors.
-        assert!(rel(b.peaks.d_max_m, a.peaks.d_max_m) < 1e-6, "N={n}");
-        assert!(
-            rel(b.peaks.a_max_m_per_s2, a.peaks.a_max_m_per_s2) < 1e-6,
-            "N={n}"
-        );
-        assert!(
-            rel(b.peaks.theta_max_rad, a.peaks.theta_max_rad) < 1e-5,
-            "N={n}"
-        );
-        assert!(normwise(&b.final_state, &a.final_state) < 1e-5, "N={n}");
+        runs_agree(&a, &b, n);
     }
+}
+
+/// Two runs of one system, by the generic model (`a`) and a compiled one (`b`), agree.
+///
+/// Two runs at rtol 1e-9 whose right-hand sides differ in the last bits take different
+/// steps; through 8 s of rotating motion their states drift apart (measured ~1e-10 with
+/// the AVX2 lane code; the thresholds leave room for the portable code). With the
+/// accelerations sampled from the interpolant's derivative instead of the rhs, a_max
+/// would differ by up to 6e-5 at N = 1: its peak sits on a bowl kink, where the two runs'
+/// interpolants differ by their interpolation errors.
+fn runs_agree(a: &ris_core::SimResult, b: &ris_core::SimResult, n: usize) {
+    let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
+    eprintln!(
+        "N={n}: d {:e} a {:e} θ {:e} x {:e}",
+        rel(b.peaks.d_max_m, a.peaks.d_max_m),
+        rel(b.peaks.a_max_m_per_s2, a.peaks.a_max_m_per_s2),
+        rel(b.peaks.theta_max_rad, a.peaks.theta_max_rad),
+        normwise(&b.final_state, &a.final_state)
+    );
+    assert!(rel(b.peaks.d_max_m, a.peaks.d_max_m) < 1e-6, "N={n}");
+    assert!(
+        rel(b.peaks.a_max_m_per_s2, a.peaks.a_max_m_per_s2) < 1e-6,
+        "N={n}"
+    );
+    assert!(
+        rel(b.peaks.theta_max_rad, a.peaks.theta_max_rad) < 1e-5,
+        "N={n}"
+    );
+    assert!(normwise(&b.final_state, &a.final_state) < 1e-5, "N={n}");
 }
 
 #[test]
@@ -595,25 +601,7 @@ fn any_n_simulations_agree_with_generic() {
             &mut NoObserver,
         )
         .unwrap();
-        let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
-        eprintln!(
-            "N={n}: d {:e} a {:e} θ {:e} x {:e}",
-            rel(b.peaks.d_max_m, a.peaks.d_max_m),
-            rel(b.peaks.a_max_m_per_s2, a.peaks.a_max_m_per_s2),
-            rel(b.peaks.theta_max_rad, a.peaks.theta_max_rad),
-            normwise(&b.final_state, &a.final_state)
-        );
-        // the thresholds of `whole_simulations_agree_to_the_integrators_tolerance`
-        assert!(rel(b.peaks.d_max_m, a.peaks.d_max_m) < 1e-6, "N={n}");
-        assert!(
-            rel(b.peaks.a_max_m_per_s2, a.peaks.a_max_m_per_s2) < 1e-6,
-            "N={n}"
-        );
-        assert!(
-            rel(b.peaks.theta_max_rad, a.peaks.theta_max_rad) < 1e-5,
-            "N={n}"
-        );
-        assert!(normwise(&b.final_state, &a.final_state) < 1e-5, "N={n}");
+        runs_agree(&a, &b, n);
     }
 }
 

@@ -10,7 +10,7 @@
 
 use crate::emit::lanes::{self, LaneCode};
 use crate::mechanics::{self, Options};
-use crate::model::Sizes;
+use crate::model::{Sizes, lane_code_methods};
 use crate::plan::Template;
 use crate::spec::{MAX_CABINETS, Spec};
 use proc_macro2::TokenStream;
@@ -75,6 +75,9 @@ fn constructor(name: &syn::Ident) -> TokenStream {
     let massive = format!(
         "{name} treats the balls as massless (Eq. 11); give them mass with a model compiled by ris_model! with cabinets = N and ball_inertia = true"
     );
+    let lane_code = lane_code_methods(
+        "Which code the rhs and the state Jacobian run on this CPU (`Portable`: the generic model's).",
+    );
     quote! {
         /// The largest N the model takes.
         pub const MAX_CABINETS: usize = #MAX_CABINETS;
@@ -98,21 +101,7 @@ fn constructor(name: &syn::Ident) -> TokenStream {
             Ok(Self { bearings: geom.bearings, geom, kern, lanes, simd, generic })
         }
 
-        /// Which code the rhs and the state Jacobian run on this CPU (`Portable`: the
-        /// generic model's).
-        pub fn lane_code(&self) -> ::ris_core::__private::LaneCode {
-            self.simd
-        }
-
-        /// The model running `code` instead of the best this CPU has (for tests and
-        /// benchmarks); `None` if the CPU lacks it.
-        pub fn with_lane_code(mut self, code: ::ris_core::__private::LaneCode) -> Option<Self> {
-            if code > ::ris_core::__private::LaneCode::detect() {
-                return None;
-            }
-            self.simd = code;
-            Some(self)
-        }
+        #lane_code
     }
 }
 

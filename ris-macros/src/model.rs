@@ -252,6 +252,9 @@ impl Model<'_> {
     /// choice.
     fn rhs_dispatch(&self) -> TokenStream {
         let ns = self.ns;
+        let lane_code = lane_code_methods(
+            "Which code [`Self::rhs_fixed`] and [`Self::jacobian_fixed`] run on this CPU.",
+        );
         quote! {
             /// ẋ = f(x, ü_g) on fixed-size arrays.
             ///
@@ -273,20 +276,7 @@ impl Model<'_> {
                 self.rhs_portable(x, ag, dx);
             }
 
-            /// Which code [`Self::rhs_fixed`] and [`Self::jacobian_fixed`] run on this CPU.
-            pub fn lane_code(&self) -> ::ris_core::__private::LaneCode {
-                self.simd
-            }
-
-            /// The model running `code` instead of the best this CPU has (for tests and
-            /// benchmarks); `None` if the CPU lacks it.
-            pub fn with_lane_code(mut self, code: ::ris_core::__private::LaneCode) -> Option<Self> {
-                if code > ::ris_core::__private::LaneCode::detect() {
-                    return None;
-                }
-                self.simd = code;
-                Some(self)
-            }
+            #lane_code
         }
     }
 
@@ -381,6 +371,27 @@ impl Model<'_> {
                     ::ris_core::__private::Energy { kinetic, potential }
                 }
             }
+        }
+    }
+}
+
+/// `lane_code` (its doc `doc`) and `with_lane_code`: which code a generated model runs,
+/// and the model running another (its `simd` field).
+pub fn lane_code_methods(doc: &str) -> TokenStream {
+    quote! {
+        #[doc = #doc]
+        pub fn lane_code(&self) -> ::ris_core::__private::LaneCode {
+            self.simd
+        }
+
+        /// The model running `code` instead of the best this CPU has (for tests and
+        /// benchmarks); `None` if the CPU lacks it.
+        pub fn with_lane_code(mut self, code: ::ris_core::__private::LaneCode) -> Option<Self> {
+            if code > ::ris_core::__private::LaneCode::detect() {
+                return None;
+            }
+            self.simd = code;
+            Some(self)
         }
     }
 }
