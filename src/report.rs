@@ -74,6 +74,8 @@ pub struct SimReport {
     pub kinks: bool,
     /// The error estimate within which a step across a kink was kept whole.
     pub kink_redo_error: f64,
+    /// The share of each step's tolerance its kinks could take by their bound.
+    pub kink_error: f64,
     /// Relative tolerance.
     pub rtol: f64,
     /// Absolute tolerance (one for every state; null when given per state).
@@ -133,6 +135,7 @@ impl SimReport {
             method_switches: s.method_switches,
             kinks: opts.step.kinks,
             kink_redo_error: opts.step.kink_redo_error,
+            kink_error: opts.step.kink_error,
             rtol: opts.step.tol.rtol,
             atol: match opts.step.tol.atol {
                 Atol::Scalar(a) => Some(a),

@@ -178,6 +178,24 @@ impl Bowl {
         }
     }
 
+    /// |[dk/dρ]| at the sphere-to-cone edge ρ = r_1²: the jump of k's derivative there,
+    /// ½ / (R² − r_1²)^{3/2} on the sphere against −½ s / r_1³ on the cone.
+    pub fn edge_dk_jump(&self) -> f64 {
+        let r1 = self.sphere_radius();
+        let c = self.radius * self.radius - r1 * r1;
+        0.5 / (c * c.sqrt()) + 0.5 * self.slope / (r1 * r1 * r1)
+    }
+
+    /// |[dk/dρ]| at the lip ρ = r_o², where η'' jumps from 0 on the cone to s_o: s_o / (2 r_o²)
+    /// for the linear lip; `None` for the Hertzian lip, whose curvature is continuous there
+    /// but whose derivative is not bounded.
+    pub fn lip_dk_jump(&self) -> Option<f64> {
+        match self.lip {
+            Lip::Linear { slope } => Some(0.5 * slope / (self.lip_radius * self.lip_radius)),
+            Lip::Hertz { .. } => None,
+        }
+    }
+
     /// dk/dρ.
     pub fn dk_drho(&self, rho: f64) -> f64 {
         let r1 = self.sphere_radius();

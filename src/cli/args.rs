@@ -201,8 +201,8 @@ pub fn parse_scales(text: &str) -> std::result::Result<Vec<f64>, String> {
     values::scales(text, "scales").map_err(message)
 }
 
-/// `--kink-redo-error`: a finite error estimate of at least 0.
-pub fn parse_kink_redo_error(text: &str) -> std::result::Result<f64, String> {
+/// `--kink-redo-error`, `--kink-error`: a finite number of at least 0.
+pub fn parse_non_negative(text: &str) -> std::result::Result<f64, String> {
     match text.trim().parse::<f64>() {
         Ok(e) if e.is_finite() && e >= 0.0 => Ok(e),
         _ => Err(format!("'{text}': expected a finite number of at least 0")),

@@ -82,9 +82,19 @@ struct RunArgs {
         long,
         value_name = "E",
         default_value_t = ris_core::integrate::settings::KINK_REDO_ERROR,
-        value_parser = super::args::parse_kink_redo_error
+        value_parser = super::args::parse_non_negative
     )]
     kink_redo_error: f64,
+    /// How much of each step's tolerance the kinks it runs across may take, by their bound,
+    /// before the step is redone to end on the earliest (0 locates and steps onto every
+    /// kink; see docs/integrators.md).
+    #[arg(
+        long,
+        value_name = "K",
+        default_value_t = ris_core::integrate::settings::KINK_ERROR,
+        value_parser = super::args::parse_non_negative
+    )]
+    kink_error: f64,
     /// Locate the bowl's kinks: on or off.
     #[arg(long, value_enum, default_value_t = Switch::On)]
     kinks: Switch,
@@ -156,6 +166,7 @@ fn study(a: RunArgs) -> Result<()> {
     study.options.step.tol = a.tol.tolerances()?;
     study.options.step.kinks = a.kinks.on();
     study.options.step.kink_redo_error = a.kink_redo_error;
+    study.options.step.kink_error = a.kink_error;
     study.options.step.max_steps = a.max_steps;
     study.model = a.model.unwrap_or_default();
     study.shard = match &a.shard {

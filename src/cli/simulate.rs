@@ -66,9 +66,19 @@ pub struct Args {
         long,
         value_name = "E",
         default_value_t = ris_core::integrate::settings::KINK_REDO_ERROR,
-        value_parser = super::args::parse_kink_redo_error
+        value_parser = super::args::parse_non_negative
     )]
     kink_redo_error: f64,
+    /// How much of each step's tolerance the kinks it runs across may take, by their bound,
+    /// before the step is redone to end on the earliest (0 locates and steps onto every
+    /// kink; see docs/integrators.md).
+    #[arg(
+        long,
+        value_name = "K",
+        default_value_t = ris_core::integrate::settings::KINK_ERROR,
+        value_parser = super::args::parse_non_negative
+    )]
+    kink_error: f64,
     /// How peak accelerations are sampled: dense (from the interpolant's derivative; cheap) or model (the rhs at each sample).
     #[arg(long, default_value = "dense")]
     peaks: ris_core::response::PeakSampling,
@@ -179,6 +189,7 @@ impl<S: Signal> Run<'_, S> {
         opts.peak_interval = a.peak_dt;
         opts.step.kinks = a.kinks.on();
         opts.step.kink_redo_error = a.kink_redo_error;
+        opts.step.kink_error = a.kink_error;
         opts.peak_sampling = a.peaks;
         opts.step.max_steps = a.max_steps;
         if let Some(s) = &a.initial_state {

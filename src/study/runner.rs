@@ -39,6 +39,10 @@ pub struct StudySpec {
     /// exact; a study file without it was run so).
     #[serde(default)]
     pub kink_redo_error: f64,
+    /// The share of each step's tolerance its kinks may take by their bound (0: every kink
+    /// exact; a study file without it was run so).
+    #[serde(default)]
+    pub kink_error: f64,
     /// Which model: `auto`, `compiled` or `generic`.
     pub model: String,
     /// The slice of the grid this directory holds.
@@ -246,6 +250,7 @@ impl Study {
             atol,
             kinks: self.options.step.kinks,
             kink_redo_error: self.options.step.kink_redo_error,
+            kink_error: self.options.step.kink_error,
             model: self.model.name().into(),
             shard: self.shard,
             system: self.system.to_toml_commented(),

@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo run --release --manifest-path benches/peer/Cargo.toml -- [--quick] [--out DIR]
-//!     [--record FILE] [--ris PATH] [--kink-redo-error E]
+//!     [--record FILE] [--ris PATH] [--kink-redo-error E] [--kink-error K]
 //! ```
 //!
 //! `--record` names the 12 s floor record CSV; without it the record is
@@ -28,8 +28,7 @@ struct Args {
     ris: PathBuf,
 }
 
-const USAGE: &str =
-    "usage: ris-peer [--quick] [--out DIR] [--record FILE] [--ris PATH] [--kink-redo-error E]";
+const USAGE: &str = "usage: ris-peer [--quick] [--out DIR] [--record FILE] [--ris PATH] [--kink-redo-error E] [--kink-error K]";
 
 fn parse_args() -> Result<Args> {
     let mut a = Args {
@@ -49,6 +48,12 @@ fn parse_args() -> Result<Args> {
             "--out" => a.out = value()?.into(),
             "--record" => a.record = Some(value()?.into()),
             "--ris" => a.ris = value()?.into(),
+            "--kink-error" => {
+                let k: f64 = value()?.parse().context("--kink-error")?;
+                ris_peer::runs::KINK_ERROR
+                    .set(k)
+                    .map_err(|_| anyhow::anyhow!("--kink-error given twice"))?;
+            }
             "--kink-redo-error" => {
                 let e: f64 = value()?.parse().context("--kink-redo-error")?;
                 ris_peer::runs::KINK_REDO_ERROR

@@ -121,6 +121,10 @@ impl Outcome {
 /// ris's default).
 pub static KINK_REDO_ERROR: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 
+/// `kink_error` for ris's runs other than the reference (`--kink-error`; unset: ris's
+/// default). The reference locates every kink (0).
+pub static KINK_ERROR: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+
 /// One ris run at `rtol` (and `atol`): `simulate` with its defaults otherwise.
 pub fn run_ris(model: &AnyModel, floor: &Floor, rtol: f64, atol: f64) -> Result<Outcome> {
     run_ris_kinks(model, floor, (rtol, atol), true)
@@ -142,6 +146,13 @@ pub fn run_ris_kinks(
         && rtol > crate::bench::REFERENCE_TOL.0
     {
         opts.step.kink_redo_error = *e;
+    }
+    if rtol > crate::bench::REFERENCE_TOL.0 {
+        if let Some(k) = KINK_ERROR.get() {
+            opts.step.kink_error = *k;
+        }
+    } else {
+        opts.step.kink_error = 0.0;
     }
     let r = simulate(model, &ground, &opts, &mut NoObserver)?;
     let wall_s = start.elapsed().as_secs_f64();

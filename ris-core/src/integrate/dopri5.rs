@@ -354,6 +354,29 @@ impl Stepper for Dopri5 {
         true
     }
 
+    fn kink_weights(&self, frac: f64) -> [f64; 2] {
+        // (c_i, b_i) of the seven stages (the seventh, FSAL, has b_7 = 0)
+        const STAGES: [(f64, f64); 7] = [
+            (0.0, A71),
+            (C2, 0.0),
+            (C3, A73),
+            (C4, A74),
+            (C5, A75),
+            (1.0, A76),
+            (1.0, 0.0),
+        ];
+        let mut w = [0.5 * frac, 0.5 * (1.0 - frac)];
+        for (c, b) in STAGES {
+            if c <= frac {
+                w[0] += b.abs();
+            }
+            if c >= frac {
+                w[1] += b.abs();
+            }
+        }
+        w
+    }
+
     fn begin<P: OdeProblem + ?Sized>(
         &mut self,
         p: &P,

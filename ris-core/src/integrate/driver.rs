@@ -7,10 +7,13 @@
 //! locates the earliest root t* on the step's dense output (Illinois) and restarts the
 //! method there, so that the next step begins on the kink and none continues across it.
 //! Explicit methods redo the step from t₀ to end exactly on t* (their interpolant is
-//! inaccurate inside a step whose stages straddle the kink), unless the step's error
-//! estimate is within [`StepSettings::kink_redo_error`] of its tolerance: the kink's effect
-//! is then below what was asked for, and the step is kept whole without locating the
-//! root. Implicit methods keep the step up to t* on their interpolant (observers see
+//! inaccurate inside a step whose stages straddle the kink), unless the kinks it crossed
+//! cost at most [`StepSettings::kink_error`] of its tolerance by the problem's bound on
+//! their jump ([`OdeProblem::kink_jump`], [`Stepper::kink_weights`]), or the step's error
+//! estimate is within [`StepSettings::kink_redo_error`] of its tolerance: the step is then
+//! kept whole without locating the root. With bounded kinks, each step is also aimed at
+//! the earliest crossing the last step's interpolant predicts inside it, so that the
+//! crossing lands within a hair of its end. Implicit methods keep the step up to t* on their interpolant (observers see
 //! [t₀, t*]). When a
 //! step is rejected and its trial end lies across a kink, the retry is aimed at the
 //! crossing predicted by linear interpolation of g, instead of shrinking blindly. A
@@ -80,6 +83,14 @@ pub trait Stepper {
     fn redo_at_kinks(&self) -> bool {
         false
     }
+    /// How much of a step's quadrature can see the right-hand side's other branch when a
+    /// kink lies at `frac` of it (0 its start, 1 its end): [before, after], the sums of
+    /// |b_i| over the stages at or before the kink and at or after it, each plus the share
+    /// of the exact integral on that side (½ frac, ½ (1 − frac)). By default [1, 1], the
+    /// bound for any method whose weights sum to 1. [`StepSettings::kink_error`] uses it.
+    fn kink_weights(&self, _frac: f64) -> [f64; 2] {
+        [1.0, 1.0]
+    }
     /// The scaled error estimate of the last accepted step (at most 1 when accepted; by
     /// default infinite, unknown), against which [`StepSettings::kink_redo_error`] decides
     /// whether a step across a kink is redone.
@@ -129,6 +140,12 @@ where
             ),
         ));
     }
+    if !(params.kink_error >= 0.0 && params.kink_error.is_finite()) {
+        return Err(Error::invalid(
+            "kink_error",
+            format!("must be finite and at least 0, got {}", params.kink_error),
+        ));
+    }
     if y0.len() != n {
         return Err(Error::invalid(
             "initial state",
@@ -152,6 +169,8 @@ where
     };
     let mut h = s.begin(p, t0, y0, &mut stats).min(params.h_max);
     let mut kinks = Kinks::new(p, if params.kinks { p.n_kinks() } else { 0 }, t0, y0);
+    // kinks with a bound on their jump may be run across by explicit steps
+    let bounded_kinks = params.kinks && params.kink_error > 0.0 && s.redo_at_kinks();
     let mut y_buf = vec![0.0; n];
     let mut y_start = vec![0.0; n];
     let mut t = t0;
@@ -215,7 +234,17 @@ where
                 s.y(),
             ));
         }
-        let t_new = if hits { limit } else { t + h_step };
+        // aim the step at a bounded kink predicted inside it, so that it ends within a
+        // hair of the crossing and is kept
+        let aimed = if bounded_kinks && stats.steps > 0 && s.dense().t() == t {
+            kinks.predict(p, s.dense(), h_step, &mut y_buf)
+        } else {
+            None
+        };
+        let (h_step, hits, t_new) = match aimed {
+            Some(ta) => (ta - t, true, ta),
+            None => (h_step, hits, if hits { limit } else { t + h_step }),
+        };
         match s.attempt(p, h_step, t_new, &mut stats) {
             Attempt::Rejected { h_next } => {
                 stats.rejected += 1;
@@ -252,6 +281,24 @@ where
                 if kept == Some(Crossed::Mild) {
                     stats.kink_events += 1;
                 }
+                // a step whose crossings cost little by their bounds is kept whole too
+                let kept = kept.or_else(|| {
+                    let d = s.dense();
+                    let keep = bounded_kinks
+                        && kinks.bounded_crossings(
+                            p,
+                            |frac| s.kink_weights(frac),
+                            d.y_prev(),
+                            d.y(),
+                            h_step,
+                            &params.tol,
+                            params.kink_error,
+                        );
+                    keep.then(|| {
+                        stats.kink_events += 1;
+                        Crossed::Mild
+                    })
+                });
                 let crossing = match kept {
                     Some(_) => None,
                     None => kinks.earliest_crossing(p, s.dense(), &mut y_buf),
@@ -436,6 +483,9 @@ struct Kinks {
     order: Vec<(f64, usize)>,
     crossed: Vec<usize>,
     before: Vec<i8>,
+    /// Kinks crossed at a step's start that [`Self::earliest_crossing`] passes over, with
+    /// their costs ([`Self::bounded_crossings`]).
+    at_start: Vec<(usize, f64)>,
 }
 
 impl Kinks {
@@ -449,6 +499,7 @@ impl Kinks {
             order: Vec::with_capacity(nk),
             crossed: Vec::with_capacity(nk),
             before: Vec::with_capacity(nk),
+            at_start: Vec::with_capacity(nk),
         };
         if nk > 0 {
             p.kinks(t0, y0, &mut k.g_start);
@@ -490,6 +541,7 @@ impl Kinks {
     /// [`Self::crossed`], [`Self::earliest_crossing`] and [`Self::advance`] compare with
     /// their values at its start.
     fn measure<P: OdeProblem + ?Sized>(&mut self, p: &P, t_end: f64, y_end: &[f64]) {
+        self.at_start.clear();
         if !self.g_ref.is_empty() {
             p.kinks(t_end, y_end, &mut self.g_end);
         }
@@ -515,7 +567,8 @@ impl Kinks {
     /// earliest time t* in it where kink functions cross zero against their reference
     /// signs, with every function whose root lies within a hair of t* kept for
     /// [`Self::cross`]. A root at the very start of the step is ignored (the function is
-    /// treated as already across). Roots are found by the Illinois method on the dense
+    /// treated as already across), and so are the kinks [`Self::bounded_crossings`] passed
+    /// over. Roots are found by the Illinois method on the dense
     /// output, evaluating only the function concerned, to 1e-10 of the step; `y` is
     /// scratch for the interpolated state.
     fn earliest_crossing<P: OdeProblem + ?Sized>(
@@ -538,7 +591,8 @@ impl Kinks {
         self.order.clear();
         for k in 0..g_ref.len() {
             let s = g_ref[k];
-            if s != 0 && sign(g_end[k]) == -s && sign(g_start[k]) != -s {
+            let passed = self.at_start.iter().any(|(j, _)| *j == k);
+            if s != 0 && sign(g_end[k]) == -s && sign(g_start[k]) != -s && !passed {
                 let (g0, g1) = (g_start[k], g_end[k]);
                 let frac = if g0 != g1 { g0 / (g0 - g1) } else { 0.0 };
                 self.order.push((frac, k));
@@ -548,8 +602,8 @@ impl Kinks {
         let mut best = b;
         for &(_, k) in &self.order {
             let s = g_ref[k];
-            let (mut lo, mut hi) = (a, b);
-            let (mut g_lo, mut g_hi) = (g_start[k], g_end[k]);
+            let (lo, mut hi) = (a, b);
+            let (g_lo, mut g_hi) = (g_start[k], g_end[k]);
             // only roots no later than the earliest so far matter
             let inputs = p.kink_inputs(k);
             let at = |t: f64, y: &mut [f64]| {
@@ -566,33 +620,7 @@ impl Kinks {
                 hi = best;
                 g_hi = gb;
             }
-            // Illinois: regula falsi that halves the stale end's value
-            let mut side = 0;
-            for _ in 0..60 {
-                if hi - lo <= tol {
-                    break;
-                }
-                let mut tm = hi - g_hi * (hi - lo) / (g_hi - g_lo);
-                if !(tm > lo && tm < hi) {
-                    tm = 0.5 * (lo + hi);
-                }
-                let gm = at(tm, y);
-                if sign(gm) != s {
-                    hi = tm;
-                    g_hi = gm;
-                    if side == -1 {
-                        g_lo *= 0.5;
-                    }
-                    side = -1;
-                } else {
-                    lo = tm;
-                    g_lo = gm;
-                    if side == 1 {
-                        g_hi *= 0.5;
-                    }
-                    side = 1;
-                }
-            }
+            let hi = illinois(at, lo, hi, g_lo, g_hi, s, tol, y);
             if hi - a > 1e-9 * (b - a) + 4.0 * f64::EPSILON * a.abs() {
                 self.roots.push((hi, k));
                 best = best.min(hi);
@@ -606,6 +634,99 @@ impl Kinks {
         self.crossed
             .extend(roots.iter().filter(|r| r.0 - best <= near).map(|r| r.1));
         Some(best)
+    }
+
+    /// After a step of size `h` from y₀ to y₁, [measured](Self::measure): whether it
+    /// crossed kinks, each with a bound ([`OdeProblem::kink_jump`]) and together
+    /// they cost at most `budget` of the tolerance `tol` ([`StepSettings::kink_error`]),
+    /// each kink placed where g's chord crosses zero, with the method's `weights` there
+    /// ([`Stepper::kink_weights`]); false when none crossed, when one has no bound or when
+    /// they cost more. In the last case the kinks crossed within the step's first
+    /// hundredth at a cost of at most `budget` / (kinks crossed) each are kept for
+    /// [`Self::earliest_crossing`] to pass over: a redo that ends on a later kink keeps
+    /// them near its start, at no more than 1.2 times that cost (its step is shorter, and
+    /// unless it is under a twentieth of this one they stay before the second stage).
+    #[allow(clippy::too_many_arguments)]
+    fn bounded_crossings<P: OdeProblem + ?Sized>(
+        &mut self,
+        p: &P,
+        weights: impl Fn(f64) -> [f64; 2],
+        y0: &[f64],
+        y1: &[f64],
+        h: f64,
+        tol: &super::Tolerances,
+        budget: f64,
+    ) -> bool {
+        self.at_start.clear();
+        let mut count = 0;
+        let mut spent = 0.0;
+        let mut bounded = true;
+        for k in 0..self.g_ref.len() {
+            let (r, g0, g1) = (self.g_ref[k], self.g_start[k], self.g_end[k]);
+            if r == 0 || sign(g1) != -r || sign(g0) == -r {
+                continue;
+            }
+            count += 1;
+            let Some(jump) = p.kink_jump(k, y1) else {
+                bounded = false;
+                continue;
+            };
+            let mut worst = 0.0_f64;
+            for (j, b) in jump.bounds.iter().enumerate() {
+                let i = jump.start + j;
+                worst = worst.max(b / tol.weight(i, y0[i], y1[i]));
+            }
+            let frac = g0 / (g0 - g1);
+            let [before, after] = weights(frac);
+            let cost_before = h * g0.abs() * before * worst;
+            spent += cost_before.min(h * g1.abs() * after * worst);
+            if frac < 0.01 {
+                self.at_start.push((k, cost_before));
+            }
+        }
+        if bounded && count > 0 && spent <= budget {
+            return true;
+        }
+        let share = budget / count.max(1) as f64;
+        self.at_start.retain(|(_, cost)| *cost <= share);
+        false
+    }
+
+    /// Before a step of size `h` from the end of the last one, `d`: the earliest time in
+    /// it, past its first hundredth, where a kink function with a bound
+    /// ([`OdeProblem::kink_jump`]) is predicted to cross zero against its reference sign,
+    /// by `d`'s interpolant extrapolated over the step; `y` is scratch.
+    fn predict<P: OdeProblem + ?Sized>(
+        &mut self,
+        p: &P,
+        d: &dyn DenseOutput,
+        h: f64,
+        y: &mut [f64],
+    ) -> Option<f64> {
+        let (a, b) = (d.t(), d.t() + h);
+        d.interpolate(b, y);
+        p.kinks(b, y, &mut self.g_trial);
+        let mut best = b;
+        for k in 0..self.g_ref.len() {
+            let (s, g0, g1) = (self.g_ref[k], self.g_start[k], self.g_trial[k]);
+            if s == 0 || sign(g1) != -s || sign(g0) == -s || p.kink_jump(k, d.y()).is_none() {
+                continue;
+            }
+            let inputs = p.kink_inputs(k);
+            let at = |t: f64, y: &mut [f64]| {
+                for r in inputs.clone() {
+                    d.interpolate_range(t, r, y);
+                }
+                p.kink(k, t, y)
+            };
+            let (lo, hi) = (a, best);
+            let g_hi = if best < b { at(best, y) } else { g1 };
+            if sign(g_hi) != -s {
+                continue;
+            }
+            best = illinois(at, lo, hi, g0, g_hi, s, 1e-9 * h, y);
+        }
+        (best < b && best - a > 1e-2 * h).then_some(best)
     }
 
     /// The state (t, y) is on the kink found by [`Self::earliest_crossing`]: it becomes the
@@ -632,6 +753,50 @@ impl Kinks {
         }
         self.g_start.copy_from_slice(&self.g_end);
     }
+}
+
+/// The root of g in [lo, hi], where g(lo) = `g_lo` is on the reference side `s` and
+/// g(hi) = `g_hi` is not, to within `tol`: the end of the final bracket off the reference
+/// side. Illinois: regula falsi that halves the stale end's value. `g` evaluates the
+/// function at a time, with `y` as its scratch.
+#[allow(clippy::too_many_arguments)]
+fn illinois(
+    g: impl Fn(f64, &mut [f64]) -> f64,
+    mut lo: f64,
+    mut hi: f64,
+    mut g_lo: f64,
+    mut g_hi: f64,
+    s: i8,
+    tol: f64,
+    y: &mut [f64],
+) -> f64 {
+    let mut side = 0;
+    for _ in 0..60 {
+        if hi - lo <= tol {
+            break;
+        }
+        let mut tm = hi - g_hi * (hi - lo) / (g_hi - g_lo);
+        if !(tm > lo && tm < hi) {
+            tm = 0.5 * (lo + hi);
+        }
+        let gm = g(tm, y);
+        if sign(gm) != s {
+            hi = tm;
+            g_hi = gm;
+            if side == -1 {
+                g_lo *= 0.5;
+            }
+            side = -1;
+        } else {
+            lo = tm;
+            g_lo = gm;
+            if side == 1 {
+                g_hi *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    hi
 }
 
 #[cfg(test)]

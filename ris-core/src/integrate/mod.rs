@@ -74,6 +74,13 @@ pub trait OdeProblem {
     fn kink_is_mild(&self, _k: usize) -> bool {
         false
     }
+    /// Bounds on the jump of ∂f/∂g_k across kink `k` at the state y, for the components of f
+    /// it moves; `None` (the default) when there is none, and then every crossing of the
+    /// kink is located exactly. With a bound, an explicit step whose stages run past the
+    /// kink by little enough is kept ([`StepSettings::kink_error`]).
+    fn kink_jump(&self, _k: usize, _y: &[f64]) -> Option<KinkJump> {
+        None
+    }
     /// The components of y that kink function `k` reads, as up to two ranges (by default
     /// all of them): root finding interpolates only these.
     fn kink_inputs(&self, _k: usize) -> [Range<usize>; 2] {
@@ -90,6 +97,17 @@ pub trait OdeProblem {
     fn describe(&self, _t: f64, _y: &[f64]) -> String {
         String::new()
     }
+}
+
+/// How much a kink moves the right-hand side: |[∂f_j/∂g]| ≤ `bounds[j - start]` for the
+/// three components j = `start`, `start + 1`, `start + 2` of f, and no jump in the others
+/// (for the RIS, the platform's accelerations ü_x, ü_y, θ̈).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KinkJump {
+    /// The first component of f the kink moves.
+    pub start: usize,
+    /// The bounds on the jump of ∂f_j/∂g, for j = start, start + 1, start + 2.
+    pub bounds: [f64; 3],
 }
 
 /// Absolute tolerance: one value, or one per state.
@@ -139,6 +157,13 @@ impl Tolerances {
             rtol,
             atol: Atol::Scalar(atol),
         }
+    }
+
+    /// The weight of state `i` in the error norm, atol_i + rtol·max(|a|, |b|), for its
+    /// values a and b at a step's ends.
+    #[inline]
+    pub fn weight(&self, i: usize, a: f64, b: f64) -> f64 {
+        self.atol.get(i) + self.rtol * a.abs().max(b.abs())
     }
 
     /// Checks that the tolerances are usable for a state of length `dim`.

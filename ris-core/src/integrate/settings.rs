@@ -15,6 +15,10 @@ pub const BUDGET_PER_SECOND: f64 = 100_000.0;
 /// tolerance (docs/integrators.md), so keeping them is a choice for loose tolerances.
 pub const KINK_REDO_ERROR: f64 = 0.0;
 
+/// The default [`StepSettings::kink_error`]: a kink's bounded contribution to a step's error
+/// may be a tenth of the tolerance.
+pub const KINK_ERROR: f64 = 0.1;
+
 /// Settings common to every method, with documented defaults.
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
@@ -39,6 +43,21 @@ pub struct StepSettings {
     /// error estimate is at most this. Default [`KINK_REDO_ERROR`], 0: no step is kept,
     /// every step across a kink is redone (every kink exact).
     pub kink_redo_error: f64,
+    /// How much of its tolerance a step may spend on kinks it runs across without ending
+    /// on them, by the problem's bound ([`super::OdeProblem::kink_jump`]). A step of size h
+    /// whose stages run past kink k, from g_k(t₀) to g_k(t₁), is off by at most about
+    ///
+    /// |δf_j| ≤ h · |[∂f_j/∂g_k]| · min(|g_k(t₀)|, |g_k(t₁)|)
+    ///
+    /// (f differs from its smooth continuation across the kink by at most the jump times the
+    /// distance in g, over at most the whole step). The explicit method keeps the step
+    /// whole when the sum of these over the kinks it crossed, each weighted as in the
+    /// error norm (largest over components), is at most `kink_error`; otherwise it redoes
+    /// the step to end on the earliest kink. It also aims its steps at the kinks it
+    /// predicts from the last step's interpolant, so that most crossings fall within a
+    /// hair of a step's end and are kept. Default [`KINK_ERROR`], 0.1; 0 locates every
+    /// kink exactly.
+    pub kink_error: f64,
     /// Safety factor of the step-size controller (default 0.9).
     pub safety: f64,
 }
@@ -60,6 +79,7 @@ impl StepSettings {
             fixed_step: None,
             kinks: true,
             kink_redo_error: KINK_REDO_ERROR,
+            kink_error: KINK_ERROR,
             safety: 0.9,
         }
     }
@@ -130,6 +150,13 @@ impl StepSettings {
     /// kink exact).
     pub fn with_kink_redo_error(mut self, kink_redo_error: f64) -> Self {
         self.kink_redo_error = kink_redo_error;
+        self
+    }
+
+    /// With this share of the tolerance that kinks a step runs across may take (0: every
+    /// kink located exactly).
+    pub fn with_kink_error(mut self, kink_error: f64) -> Self {
+        self.kink_error = kink_error;
         self
     }
 

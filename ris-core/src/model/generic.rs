@@ -127,7 +127,13 @@ impl GenericModel {
 /// Solves [[M I, M d], [M dᵀ, I_O]] [a; α] = [b_u; b_t] for the platform accelerations
 /// by eliminating ü (the Schur complement of the M I block, I_O − M|d|² = I_G > 0).
 #[inline]
-fn solve_platform<S: Real>(m: f64, d: [S; 2], inertia_o: f64, b_u: [S; 2], b_t: S) -> [S; 3] {
+pub(crate) fn solve_platform<S: Real>(
+    m: f64,
+    d: [S; 2],
+    inertia_o: f64,
+    b_u: [S; 2],
+    b_t: S,
+) -> [S; 3] {
     let schur = S::cst(inertia_o) - (d[0] * d[0] + d[1] * d[1]) * m;
     let alpha = (b_t - (d[0] * b_u[0] + d[1] * b_u[1])) / schur;
     [b_u[0] / m - d[0] * alpha, b_u[1] / m - d[1] * alpha, alpha]

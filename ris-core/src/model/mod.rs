@@ -17,7 +17,7 @@ use crate::bowl::Region;
 use crate::energy::{Energy, energy};
 use crate::error::Result;
 use crate::geometry::Geometry;
-use crate::integrate::{JacobianStructure, OdeProblem};
+use crate::integrate::{JacobianStructure, KinkJump, OdeProblem};
 use crate::kinematics::{Rotation, ball_and_contact, ball_radii, bearing_displacement_vector};
 use crate::record::GroundMotion;
 use crate::state::{BALLS, OMEGA, THETA, UX, UY, VX, VY};
@@ -246,6 +246,13 @@ impl<M: Model, G: GroundMotion> OdeProblem for Forced<M, G> {
         // from 0 to s_o, or to the Hertz lip's infinite curvature)
         k.is_multiple_of(2)
     }
+    fn kink_jump(&self, k: usize, y: &[f64]) -> Option<KinkJump> {
+        // the bound holds for massless balls (state 6 + 2n), whose states have no jump
+        let g = self.model.geometry();
+        (self.model.n_states() == g.n_states())
+            .then(|| kink_jump(g, y, k))
+            .flatten()
+    }
     fn kink_inputs(&self, k: usize) -> [std::ops::Range<usize>; 2] {
         // u and θ, and bearing k/4's ball
         let ball = BALLS + 2 * (k / 4);
@@ -275,6 +282,41 @@ pub fn kink_functions(g: &Geometry, y: &[f64], out: &mut [f64]) {
         out[4 * i + 2] = qq - r1s;
         out[4 * i + 3] = qq - ros;
     }
+}
+
+/// The jump of the platform's accelerations' derivative ∂(ü_x, ü_y, θ̈)/∂g_k across kink
+/// `k` of [`kink_functions`] at the state y, in magnitude: at the sphere-to-cone edge (even
+/// k, [`crate::bowl::Bowl::edge_dk_jump`]) and at the linear lip (odd k,
+/// [`crate::bowl::Bowl::lip_dk_jump`]); `None` at the Hertzian lip, whose crossings are
+/// always located.
+///
+/// Across a kink, bearing i's force f_i (Eq. 12) changes its derivative with respect to
+/// ρ = |v|² (v = r_i or q_i, g_k = ρ − r_1² or ρ − r_o²) by Δf = m_i g [dk/dρ] v. It enters Eq. (11)'s
+/// right-hand side as −½Δf in the force and −½(D w_i)ᵀΔf in the moment, and the
+/// Schur-complement solve gives Δθ̈ = (Δb_θ − dᵀΔb_u) / I_G and Δü = Δb_u / M − d Δθ̈,
+/// with d = D R_θ e and I_G = I_O − M|e|² (the generic model's solve).
+pub fn kink_jump(g: &Geometry, y: &[f64], k: usize) -> Option<KinkJump> {
+    let dk_jump = if k.is_multiple_of(2) {
+        g.bowl.edge_dk_jump()
+    } else {
+        g.bowl.lip_dk_jump()?
+    };
+    let i = k / 4;
+    let rot = Rotation::of_state(y);
+    let (r, q) = ball_and_contact(y, &rot, i, g.xi[i]);
+    let v = if k % 4 < 2 { r } else { q };
+    let scale = g.bearing_mass[i] * g.gravity * dk_jump;
+    let df = [scale * v[0], scale * v[1]];
+    let w = [g.xi[i][0] + r[0] - y[UX], g.xi[i][1] + r[1] - y[UY]];
+    let re = rot.apply(g.e);
+    let d = [-re[1], re[0]];
+    let db_u = [-0.5 * df[0], -0.5 * df[1]];
+    let db_t = -0.5 * (w[0] * df[1] - w[1] * df[0]);
+    let [ax, ay, alpha] = generic::solve_platform(g.total_mass, d, g.inertia_o, db_u, db_t);
+    Some(KinkJump {
+        start: VX,
+        bounds: [ax.abs(), ay.abs(), alpha.abs()],
+    })
 }
 
 /// `count` states spread over the bowl's regions (spherical centre, cone, lip), moving and
