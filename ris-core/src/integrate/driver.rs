@@ -237,7 +237,15 @@ where
         // aim the step at a bounded kink predicted inside it, so that it ends within a
         // hair of the crossing and is kept
         let aimed = if bounded_kinks && stats.steps > 0 && s.dense().t() == t {
-            kinks.predict(p, s.dense(), h_step, &mut y_buf)
+            kinks.predict(
+                p,
+                |frac| s.kink_weights(frac),
+                s.dense(),
+                h_step,
+                &params.tol,
+                params.kink_error,
+                &mut y_buf,
+            )
         } else {
             None
         };
@@ -692,24 +700,53 @@ impl Kinks {
         false
     }
 
-    /// Before a step of size `h` from the end of the last one, `d`: the earliest time in
-    /// it, past its first hundredth, where a kink function with a bound
-    /// ([`OdeProblem::kink_jump`]) is predicted to cross zero against its reference sign,
-    /// by `d`'s interpolant extrapolated over the step; `y` is scratch.
+    /// Before a step of size `h` from the end of the last one, `d`: where to end it so that
+    /// the kinks it runs across stay within `budget` of the tolerance `tol`, or `None` to
+    /// take it whole. The kinks predicted to cross inside it, by `d`'s interpolant
+    /// extrapolated over the step, are taken in the order of their chords' roots; those
+    /// whose cost at the step's start (with the method's `weights`) is at most `budget` per
+    /// predicted crossing would be kept or passed over, and the first that is not becomes
+    /// the step's end, at its root on the extrapolated interpolant. Kinks without a bound
+    /// are not aimed at: they are located whatever the step. `y` is scratch.
+    #[allow(clippy::too_many_arguments)]
     fn predict<P: OdeProblem + ?Sized>(
         &mut self,
         p: &P,
+        weights: impl Fn(f64) -> [f64; 2],
         d: &dyn DenseOutput,
         h: f64,
+        tol: &super::Tolerances,
+        budget: f64,
         y: &mut [f64],
     ) -> Option<f64> {
         let (a, b) = (d.t(), d.t() + h);
         d.interpolate(b, y);
         p.kinks(b, y, &mut self.g_trial);
-        let mut best = b;
+        self.order.clear();
         for k in 0..self.g_ref.len() {
             let (s, g0, g1) = (self.g_ref[k], self.g_start[k], self.g_trial[k]);
-            if s == 0 || sign(g1) != -s || sign(g0) == -s || p.kink_jump(k, d.y()).is_none() {
+            if s != 0 && sign(g1) == -s && sign(g0) != -s {
+                self.order.push((g0 / (g0 - g1), k));
+            }
+        }
+        if self.order.is_empty() {
+            return None;
+        }
+        self.order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
+        let share = budget / self.order.len() as f64;
+        let y0 = d.y();
+        for &(frac, k) in &self.order {
+            let Some(jump) = p.kink_jump(k, y0) else {
+                continue;
+            };
+            let worst = jump
+                .bounds
+                .iter()
+                .enumerate()
+                .map(|(j, b)| b / tol.weight(jump.start + j, y0[jump.start + j], y0[jump.start + j]))
+                .fold(0.0, f64::max);
+            let (g0, g1) = (self.g_start[k], self.g_trial[k]);
+            if h * g0.abs() * weights(frac)[0] * worst <= share {
                 continue;
             }
             let inputs = p.kink_inputs(k);
@@ -719,14 +756,10 @@ impl Kinks {
                 }
                 p.kink(k, t, y)
             };
-            let (lo, hi) = (a, best);
-            let g_hi = if best < b { at(best, y) } else { g1 };
-            if sign(g_hi) != -s {
-                continue;
-            }
-            best = illinois(at, lo, hi, g0, g_hi, s, 1e-9 * h, y);
+            let root = illinois(at, a, b, g0, g1, self.g_ref[k], 1e-9 * h, y);
+            return (root < b && root - a > 1e-6 * h).then_some(root);
         }
-        (best < b && best - a > 1e-2 * h).then_some(best)
+        None
     }
 
     /// The state (t, y) is on the kink found by [`Self::earliest_crossing`]: it becomes the
