@@ -204,11 +204,13 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
     /// Samples the quantities `live` says may beat their maxima at t (x holds the
     /// interpolated state: the platform's, with dense sampling).
     fn sample(&mut self, t: f64, step: Option<&dyn DenseOutput>, live: Live) {
-        if live[A] {
-            self.sample_acceleration(t, step);
+        // one rotation for both (θ is interpolated before either reads it)
+        let rot = (live[A] || live[D]).then(|| Rotation::of_state(&self.x));
+        if let (true, Some(rot)) = (live[A], &rot) {
+            self.sample_acceleration(t, step, rot);
         }
-        if live[D] {
-            self.sample_displacement(t, step);
+        if let (true, Some(rot)) = (live[D], &rot) {
+            self.sample_displacement(t, step, rot);
         }
         if live[TH] {
             let p = &mut self.peaks;
@@ -222,13 +224,13 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
         self.count(t);
     }
 
-    fn sample_acceleration(&mut self, t: f64, step: Option<&dyn DenseOutput>) {
+    fn sample_acceleration(&mut self, t: f64, step: Option<&dyn DenseOutput>, rot: &Rotation<f64>) {
         let ag = self.ground.accel(t);
         match (self.sampling, step) {
             (PeakSampling::Dense, Some(s)) => s.interpolate_derivative(t, &mut self.dx[..BALLS]),
             _ => self.model.rhs(&self.x, ag, &mut self.dx),
         }
-        let (a2, j) = self.largest_acceleration_sq(ag);
+        let (a2, j) = self.largest_acceleration_sq(ag, rot);
         let p = &mut self.peaks;
         // squared magnitudes are compared; a square root only when a maximum is beaten
         if a2 > p.a_max_m_per_s2 * p.a_max_m_per_s2 {
@@ -241,19 +243,17 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
 
     /// The largest |a_j|² of Eq. (17) and its cabinet (the first, on a tie), from the state
     /// in x and its rate in dx under the floor acceleration `ag`.
-    fn largest_acceleration_sq(&mut self, ag: [f64; 2]) -> (f64, usize) {
+    fn largest_acceleration_sq(&mut self, ag: [f64; 2], rot: &Rotation<f64>) -> (f64, usize) {
         let g = self.model.geometry();
-        let rot = Rotation::of_state(&self.x);
-        cabinet_accelerations_at(g, &self.x, &self.dx, ag, &rot, &mut self.acc);
+        cabinet_accelerations_at(g, &self.x, &self.dx, ag, rot, &mut self.acc);
         (self.acc.iter().enumerate())
             .map(|(j, a)| (a[0] * a[0] + a[1] * a[1], j))
             .fold((f64::NEG_INFINITY, 0), |m, x| if x.0 > m.0 { x } else { m })
     }
 
-    fn sample_displacement(&mut self, t: f64, step: Option<&dyn DenseOutput>) {
+    fn sample_displacement(&mut self, t: f64, step: Option<&dyn DenseOutput>, rot: &Rotation<f64>) {
         let g = self.model.geometry();
-        let rot = Rotation::of_state(&self.x);
-        let (d2, i) = max_bearing_displacement_sq_at(g, &self.x, &rot);
+        let (d2, i) = max_bearing_displacement_sq_at(g, &self.x, rot);
         let d = d2.sqrt();
         let p = &mut self.peaks;
         if d > p.d_max_m {
@@ -306,7 +306,7 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
                 self.model.rhs(&self.x, ag, &mut self.dx);
             }
         }
-        let (a2, j) = self.largest_acceleration_sq(ag);
+        let (a2, j) = self.largest_acceleration_sq(ag, &Rotation::of_state(&self.x));
         (a2.sqrt(), j)
     }
 

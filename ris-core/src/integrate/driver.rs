@@ -357,7 +357,7 @@ where
                     }
                     _ => {
                         let flow = observer.step(s.dense());
-                        kinks.advance();
+                        kinks.advance(t_new);
                         (flow, t_new, h_next)
                     }
                 };
@@ -484,8 +484,15 @@ struct Kinks {
     g_start: Vec<f64>,
     /// Values at the end of the last accepted step (or at the kink it was cut at).
     g_end: Vec<f64>,
-    /// Values at a rejected trial's end.
+    /// Values at a rejected trial's end, or at a step's predicted end.
     g_trial: Vec<f64>,
+    /// Values at the point before the current one, and the times of both: the chord
+    /// [`Self::predict`] filters with.
+    g_prev: Vec<f64>,
+    t_prev: f64,
+    t_start: f64,
+    /// Whether the measured step crossed any function against its reference sign.
+    any_crossed: bool,
     roots: Vec<(f64, usize)>,
     /// the crossed functions in the order their roots are solved for
     order: Vec<(f64, usize)>,
@@ -503,6 +510,10 @@ impl Kinks {
             g_start: vec![0.0; nk],
             g_end: vec![0.0; nk],
             g_trial: vec![0.0; nk],
+            g_prev: vec![0.0; nk],
+            t_prev: t0,
+            t_start: t0,
+            any_crossed: false,
             roots: Vec::with_capacity(nk),
             order: Vec::with_capacity(nk),
             crossed: Vec::with_capacity(nk),
@@ -553,6 +564,10 @@ impl Kinks {
         if !self.g_ref.is_empty() {
             p.kinks(t_end, y_end, &mut self.g_end);
         }
+        self.any_crossed = (0..self.g_ref.len()).any(|k| {
+            let r = self.g_ref[k];
+            r != 0 && sign(self.g_end[k]) == -r && sign(self.g_start[k]) != -r
+        });
     }
 
     /// Which kink functions crossed zero against their reference signs in the measured
@@ -585,7 +600,7 @@ impl Kinks {
         d: &dyn DenseOutput,
         y: &mut [f64],
     ) -> Option<f64> {
-        if self.g_ref.is_empty() {
+        if !self.any_crossed {
             return None;
         }
         let (g_ref, g_start, g_end) = (&self.g_ref, &self.g_start, &self.g_end);
@@ -666,6 +681,9 @@ impl Kinks {
         budget: f64,
     ) -> bool {
         self.at_start.clear();
+        if !self.any_crossed {
+            return false;
+        }
         let mut count = 0;
         let mut spent = 0.0;
         let mut bounded = true;
@@ -720,6 +738,19 @@ impl Kinks {
         y: &mut [f64],
     ) -> Option<f64> {
         let (a, b) = (d.t(), d.t() + h);
+        // no function's chord through the last two points crosses within two steps: no
+        // kink is near enough to extrapolate for
+        if self.t_prev < self.t_start {
+            let reach = 2.0 * h / (self.t_start - self.t_prev);
+            let near = (0..self.g_ref.len()).any(|k| {
+                let (s, g0) = (self.g_ref[k], self.g_start[k]);
+                let ahead = g0 + (g0 - self.g_prev[k]) * reach;
+                s != 0 && sign(g0) != -s && sign(ahead) != s
+            });
+            if !near {
+                return None;
+            }
+        }
         d.interpolate(b, y);
         p.kinks(b, y, &mut self.g_trial);
         self.order.clear();
@@ -743,7 +774,9 @@ impl Kinks {
                 .bounds
                 .iter()
                 .enumerate()
-                .map(|(j, b)| b / tol.weight(jump.start + j, y0[jump.start + j], y0[jump.start + j]))
+                .map(|(j, b)| {
+                    b / tol.weight(jump.start + j, y0[jump.start + j], y0[jump.start + j])
+                })
                 .fold(0.0, f64::max);
             let (g0, g1) = (self.g_start[k], self.g_trial[k]);
             if h * g0.abs() * weights(frac)[0] * worst <= share {
@@ -770,21 +803,24 @@ impl Kinks {
         self.before
             .extend(self.crossed.iter().map(|k| self.g_ref[*k]));
         p.kinks(t, y, &mut self.g_end);
-        self.advance();
+        self.advance(t);
         for (k, b) in self.crossed.iter().zip(&self.before) {
             self.g_ref[*k] = -b;
         }
     }
 
-    /// The end of the last step (no kink in it) becomes the current point.
-    fn advance(&mut self) {
+    /// The end of the last step, at `t` (no kink in it, or kinks kept), becomes the
+    /// current point.
+    fn advance(&mut self, t: f64) {
         for (r, v) in self.g_ref.iter_mut().zip(&self.g_end) {
             let s = sign(*v);
             if s != 0 {
                 *r = s;
             }
         }
+        std::mem::swap(&mut self.g_prev, &mut self.g_start);
         self.g_start.copy_from_slice(&self.g_end);
+        (self.t_prev, self.t_start) = (self.t_start, t);
     }
 }
 
