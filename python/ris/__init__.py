@@ -74,6 +74,7 @@ def simulate(
     duration: Optional[float] = None,
     kinks: bool = True,
     kink_redo_error: float = 0.0,
+    kink_error: float = 0.1,
     model: Optional[str] = None,
     history_dt: Optional[float] = 0.01,
     peak_dt: float = 1e-3,
@@ -87,7 +88,8 @@ def simulate(
     """
     text, history = _native.simulate(
         system, record, float(scale), float(angle), method, float(rtol), float(atol),
-        duration, bool(kinks), float(kink_redo_error), model, history_dt, float(peak_dt),
+        duration, bool(kinks), float(kink_redo_error), float(kink_error), model, history_dt,
+        float(peak_dt),
         peaks, max_steps,
     )
     report = json.loads(text)
@@ -196,6 +198,7 @@ def ida(
     progress: bool = True,
     kinks: bool = True,
     kink_redo_error: float = 0.0,
+    kink_error: float = 0.1,
     model: Optional[str] = None,
     max_steps: Optional[int] = None,
     plots: bool = True,
@@ -218,7 +221,8 @@ def ida(
             text = _native.ida(
                 recs, _opt_list(cabinets, int), _opt_list(ex, float),
                 _opt_list(ey, float), [float(v) for v in angles], grid_scales, system,
-                method, float(rtol), float(atol), bool(kinks), float(kink_redo_error), model,
+                method, float(rtol), float(atol), bool(kinks), float(kink_redo_error),
+                float(kink_error), model,
                 max_steps, threads,
                 directory, bool(plots and out is not None), bar,
             )

@@ -113,6 +113,7 @@ class Run:
     method_switches: int
     kinks: bool
     kink_redo_error: float
+    kink_error: float
     rtol: float
     atol: float
     peak_sampling: str
@@ -140,6 +141,7 @@ def simulate(
     duration: Optional[float] = None,
     kinks: bool = True,
     kink_redo_error: float = 0.0,
+    kink_error: float = 0.1,
     model: Optional[str] = None,
     history_dt: Optional[float] = 0.01,
     peak_dt: float = 1e-3,
@@ -162,6 +164,7 @@ def ida(
     progress: bool = True,
     kinks: bool = True,
     kink_redo_error: float = 0.0,
+    kink_error: float = 0.1,
     model: Optional[str] = None,
     max_steps: Optional[int] = None,
     plots: bool = True,

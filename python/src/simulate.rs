@@ -109,7 +109,7 @@ fn history_dict<'py>(py: Python<'py>, csv: &str) -> PyResult<Bound<'py, PyDict>>
 /// One run: the JSON line of `ris simulate` (as text) and the history (a dict of arrays,
 /// or None).
 #[pyfunction]
-#[pyo3(signature = (system, record, scale, angle, method, rtol, atol, duration, kinks, kink_redo_error, model, history_dt, peak_dt, peaks, max_steps))]
+#[pyo3(signature = (system, record, scale, angle, method, rtol, atol, duration, kinks, kink_redo_error, kink_error, model, history_dt, peak_dt, peaks, max_steps))]
 pub fn simulate<'py>(
     py: Python<'py>,
     system: PyRef<'py, PySystem>,
@@ -122,6 +122,7 @@ pub fn simulate<'py>(
     duration: Option<f64>,
     kinks: bool,
     kink_redo_error: f64,
+    kink_error: f64,
     model: Option<&str>,
     history_dt: Option<f64>,
     peak_dt: f64,
@@ -140,6 +141,7 @@ pub fn simulate<'py>(
     opts.step.tol = tolerances(rtol, atol)?;
     opts.step.kinks = kinks;
     opts.step.kink_redo_error = kink_redo_error;
+    opts.step.kink_error = kink_error;
     opts.peak_interval = peak_dt;
     opts.peak_sampling = choice::<PeakSampling>("peaks", peaks)?;
     opts.step.max_steps = max_steps;

@@ -111,7 +111,7 @@ fn records(recs: &[PyRef<'_, PyRecord>]) -> Result<Vec<ris_core::record::Record>
 /// Runs a study into `out` (resumable); returns the summary as JSON text. `progress`,
 /// when given, is called with (runs finished, runs to do) about every 0.1 s.
 #[pyfunction]
-#[pyo3(signature = (records, cabinets, ex, ey, angles, scales, system, method, rtol, atol, kinks, kink_redo_error, model, max_steps, threads, out, plots, progress))]
+#[pyo3(signature = (records, cabinets, ex, ey, angles, scales, system, method, rtol, atol, kinks, kink_redo_error, kink_error, model, max_steps, threads, out, plots, progress))]
 pub fn ida(
     py: Python<'_>,
     records: Vec<PyRef<'_, PyRecord>>,
@@ -126,6 +126,7 @@ pub fn ida(
     atol: f64,
     kinks: bool,
     kink_redo_error: f64,
+    kink_error: f64,
     model: Option<&str>,
     max_steps: Option<usize>,
     threads: Option<usize>,
@@ -155,6 +156,7 @@ pub fn ida(
     study.options.step.tol = tolerances(rtol, atol)?;
     study.options.step.kinks = kinks;
     study.options.step.kink_redo_error = kink_redo_error;
+    study.options.step.kink_error = kink_error;
     study.options.step.max_steps = max_steps;
     study.model = match model {
         Some(m) => choice::<ModelChoice>("model", m)?,

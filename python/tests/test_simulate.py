@@ -66,14 +66,32 @@ def test_options_reach_the_run_as_on_the_command_line():
 
 def test_kept_kink_steps_are_the_cli_ones():
     run = ris.simulate(ris.System(cabinets=8), ris.Record.read(FLOOR), scale=0.9, rtol=1e-4,
-                       duration=12.0, kink_redo_error=0.01, history_dt=None)
+                       duration=12.0, kink_redo_error=0.01, kink_error=0.0, history_dt=None)
     cli = cli_json("simulate", "--cabinets", 8, "--record", FLOOR, "--scale", 0.9,
-                   "--rtol", 1e-4, "--duration", 12, "--kink-redo-error", 0.01)
+                   "--rtol", 1e-4, "--duration", 12, "--kink-redo-error", 0.01,
+                   "--kink-error", 0)
     same_as_cli(run.to_dict(), cli)
     exact = ris.simulate(ris.System(cabinets=8), ris.Record.read(FLOOR), scale=0.9, rtol=1e-4,
-                         duration=12.0, history_dt=None)
+                         duration=12.0, kink_error=0.0, history_dt=None)
     assert run.kink_redo_error == 0.01 and exact.kink_redo_error == 0.0
     assert run.rhs_evals < exact.rhs_evals
+
+
+def test_bounded_kink_steps_are_the_cli_ones_and_the_default():
+    record = ris.Record.read(FLOOR)
+    run = ris.simulate(ris.System(cabinets=8), record, scale=0.9, rtol=1e-6,
+                       duration=12.0, history_dt=None)
+    cli = cli_json("simulate", "--cabinets", 8, "--record", FLOOR, "--scale", 0.9,
+                   "--rtol", 1e-6, "--duration", 12)
+    same_as_cli(run.to_dict(), cli)
+    assert run.kink_error == 0.1 and cli["kink_error"] == 0.1
+    exact = ris.simulate(ris.System(cabinets=8), record, scale=0.9, rtol=1e-6,
+                         duration=12.0, kink_error=0.0, history_dt=None)
+    assert exact.kink_error == 0.0
+    assert run.rhs_evals < exact.rhs_evals and run.rejected < exact.rejected
+    assert abs(run.d_max_m - exact.d_max_m) < 1e-4 * exact.d_max_m
+    with pytest.raises(ValueError, match="kink_error"):
+        ris.simulate(ris.System(cabinets=1), record, kink_error=-1.0, history_dt=None)
 
 
 def test_the_history_is_the_cli_history(tmp_path):
