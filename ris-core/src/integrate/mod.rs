@@ -208,7 +208,7 @@ pub struct Stats {
     /// Linear solves (back-substitutions).
     pub linear_solves: usize,
     /// Steps that crossed a kink: located and stepped onto, or kept whole when within
-    /// their tolerance ([`StepSettings::kink_redo_error`]).
+    /// their tolerance ([`StepSettings::kink_error`], [`StepSettings::kink_redo_error`]).
     pub kink_events: usize,
     /// Switches between explicit and implicit integration (automatic method choice).
     pub method_switches: usize,
