@@ -202,6 +202,38 @@ fn every_method_runs_from_the_command_line() {
 }
 
 #[test]
+fn the_kink_flags_reach_the_run_and_bad_values_name_the_flag() {
+    let run = |k: &str| {
+        let (ok, out, err) = ris(&[
+            "simulate",
+            "--free-response",
+            "--duration",
+            "4",
+            "--kink-error",
+            k,
+        ]);
+        assert!(ok, "{err}");
+        json(&out)
+    };
+    let (bounded, exact) = (run("0.1"), run("0"));
+    assert_eq!(bounded["kink_error"], 0.1);
+    assert_eq!(exact["kink_error"], 0.0);
+    assert!(
+        bounded["rejected"].as_u64() < exact["rejected"].as_u64(),
+        "{bounded} {exact}"
+    );
+    for (flag, bad) in [
+        ("--kink-error", "-1"),
+        ("--kink-error", "inf"),
+        ("--kink-redo-error", "-1"),
+    ] {
+        let arg = format!("{flag}={bad}");
+        let (ok, _, err) = ris(&["simulate", "--free-response", &arg]);
+        assert!(!ok && err.contains(flag), "{flag} {bad}: {err}");
+    }
+}
+
+#[test]
 fn bench_rhs_prints_one_json_line_with_both_models() {
     let (ok, out, err) = ris(&[
         "bench",

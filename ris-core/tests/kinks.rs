@@ -70,34 +70,20 @@ fn kept_steps_save_work_within_the_tolerance_and_zero_keeps_every_kink_exact() {
 }
 
 #[test]
-fn a_negative_kink_redo_error_is_refused_naming_it() {
+fn negative_or_infinite_kink_settings_are_refused_naming_them() {
     let model = GenericModel::new(&System::with_cabinets(1)).unwrap();
     let floor = Excitation::new(builtin::surrogate(), 0.5, 0.0);
-    let step = StepSettings::default().with_kink_redo_error(-1.0);
-    let e = simulate(
-        &model,
-        &floor,
-        &SimOptions::new(1.0).with_step(step),
-        &mut NoObserver,
-    )
-    .unwrap_err();
-    assert!(e.to_string().contains("kink_redo_error"), "{e}");
-}
-
-#[test]
-fn a_negative_or_infinite_kink_error_is_refused_naming_it() {
-    let model = GenericModel::new(&System::with_cabinets(1)).unwrap();
-    let floor = Excitation::new(builtin::surrogate(), 0.5, 0.0);
-    for bad in [-0.1, f64::INFINITY, f64::NAN] {
-        let step = StepSettings::default().with_kink_error(bad);
-        let e = simulate(
-            &model,
-            &floor,
-            &SimOptions::new(1.0).with_step(step),
-            &mut NoObserver,
-        )
-        .unwrap_err();
-        assert!(e.to_string().contains("kink_error"), "{e}");
+    let base = StepSettings::default;
+    let cases = [
+        ("kink_redo_error", base().with_kink_redo_error(-1.0)),
+        ("kink_error", base().with_kink_error(-0.1)),
+        ("kink_error", base().with_kink_error(f64::INFINITY)),
+        ("kink_error", base().with_kink_error(f64::NAN)),
+    ];
+    for (field, step) in cases {
+        let opts = SimOptions::new(1.0).with_step(step);
+        let e = simulate(&model, &floor, &opts, &mut NoObserver).unwrap_err();
+        assert!(e.to_string().contains(field), "{e}");
     }
 }
 

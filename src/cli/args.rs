@@ -41,6 +41,43 @@ impl ToleranceArgs {
     }
 }
 
+/// The kink flags, shared by every command that integrates.
+#[derive(clap::Args, Debug, Clone)]
+pub struct KinkArgs {
+    /// Locate the bowl's kinks (where η'' jumps) and end steps on them: on or off.
+    #[arg(long, value_enum, default_value_t = Switch::On)]
+    pub kinks: Switch,
+    /// How much of each step's tolerance the kinks it runs across may take, by their bound,
+    /// before the step is redone to end on the earliest (0 locates and steps onto every
+    /// kink; see docs/integrators.md).
+    #[arg(
+        long,
+        value_name = "K",
+        default_value_t = ris_core::integrate::settings::KINK_ERROR,
+        value_parser = parse_non_negative
+    )]
+    pub kink_error: f64,
+    /// Keep a step that ran across a sphere-to-cone edge whole, rather than redo it to end on
+    /// the kink, when its error estimate is at most this fraction of the tolerance (0:
+    /// never by the estimate).
+    #[arg(
+        long,
+        value_name = "E",
+        default_value_t = ris_core::integrate::settings::KINK_REDO_ERROR,
+        value_parser = parse_non_negative
+    )]
+    pub kink_redo_error: f64,
+}
+
+impl KinkArgs {
+    /// Sets the kink fields of `step` from the flags.
+    pub fn apply(&self, step: &mut ris_core::integrate::StepSettings) {
+        step.kinks = self.kinks.on();
+        step.kink_error = self.kink_error;
+        step.kink_redo_error = self.kink_redo_error;
+    }
+}
+
 /// A feature turned on or off on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Switch {

@@ -1,7 +1,6 @@
 //! `ris ida`: the paper's incremental dynamic analysis over a grid, in parallel, resumable,
 //! shardable; and `ris ida merge`.
 
-use super::args::Switch;
 use super::args::{BaseSystemArgs, parse_list, parse_scales, parse_usize_list};
 use anyhow::Result;
 use anyhow::bail;
@@ -75,29 +74,8 @@ struct RunArgs {
     method: Method,
     #[command(flatten)]
     tol: super::args::ToleranceArgs,
-    /// Keep a step that ran across a kink whole, rather than redo it to end on the kink, when
-    /// its error estimate is at most this fraction of the tolerance (0 locates and steps
-    /// onto every kink).
-    #[arg(
-        long,
-        value_name = "E",
-        default_value_t = ris_core::integrate::settings::KINK_REDO_ERROR,
-        value_parser = super::args::parse_non_negative
-    )]
-    kink_redo_error: f64,
-    /// How much of each step's tolerance the kinks it runs across may take, by their bound,
-    /// before the step is redone to end on the earliest (0 locates and steps onto every
-    /// kink; see docs/integrators.md).
-    #[arg(
-        long,
-        value_name = "K",
-        default_value_t = ris_core::integrate::settings::KINK_ERROR,
-        value_parser = super::args::parse_non_negative
-    )]
-    kink_error: f64,
-    /// Locate the bowl's kinks: on or off.
-    #[arg(long, value_enum, default_value_t = Switch::On)]
-    kinks: Switch,
+    #[command(flatten)]
+    kink_args: super::args::KinkArgs,
     /// Step budget per run (accepted and rejected steps); a run beyond it fails, is recorded
     /// with its reason, and is not retried by a rerun. Default: 100 000 + 100 000 per
     /// simulated second (+ 2 per forced step).
@@ -164,9 +142,7 @@ fn study(a: RunArgs) -> Result<()> {
     let mut study = Study::new(grid, load_records(&a.records)?, system);
     study.options.method = a.method;
     study.options.step.tol = a.tol.tolerances()?;
-    study.options.step.kinks = a.kinks.on();
-    study.options.step.kink_redo_error = a.kink_redo_error;
-    study.options.step.kink_error = a.kink_error;
+    a.kink_args.apply(&mut study.options.step);
     study.options.step.max_steps = a.max_steps;
     study.model = a.model.unwrap_or_default();
     study.shard = match &a.shard {

@@ -54,31 +54,10 @@ pub struct Args {
     /// Integration method: dopri5 (explicit), radau5 (implicit Radau IIA), rodas (Rosenbrock Rodas4), or auto (switches by stiffness).
     #[arg(long, default_value = "dopri5")]
     method: Method,
-    /// Locate the bowl's kinks (where η'' jumps) and end steps on them: on or off.
-    #[arg(long, value_enum, default_value_t = super::args::Switch::On)]
-    kinks: super::args::Switch,
     #[command(flatten)]
     tol: super::args::ToleranceArgs,
-    /// Keep a step that ran across a kink whole, rather than redo it to end on the kink, when
-    /// its error estimate is at most this fraction of the tolerance (0 locates and steps
-    /// onto every kink).
-    #[arg(
-        long,
-        value_name = "E",
-        default_value_t = ris_core::integrate::settings::KINK_REDO_ERROR,
-        value_parser = super::args::parse_non_negative
-    )]
-    kink_redo_error: f64,
-    /// How much of each step's tolerance the kinks it runs across may take, by their bound,
-    /// before the step is redone to end on the earliest (0 locates and steps onto every
-    /// kink; see docs/integrators.md).
-    #[arg(
-        long,
-        value_name = "K",
-        default_value_t = ris_core::integrate::settings::KINK_ERROR,
-        value_parser = super::args::parse_non_negative
-    )]
-    kink_error: f64,
+    #[command(flatten)]
+    kink_args: super::args::KinkArgs,
     /// How peak accelerations are sampled: dense (from the interpolant's derivative; cheap) or model (the rhs at each sample).
     #[arg(long, default_value = "dense")]
     peaks: ris_core::response::PeakSampling,
@@ -187,9 +166,7 @@ impl<S: Signal> Run<'_, S> {
         opts.method = a.method;
         opts.step.tol = a.tol.tolerances()?;
         opts.peak_interval = a.peak_dt;
-        opts.step.kinks = a.kinks.on();
-        opts.step.kink_redo_error = a.kink_redo_error;
-        opts.step.kink_error = a.kink_error;
+        a.kink_args.apply(&mut opts.step);
         opts.peak_sampling = a.peaks;
         opts.step.max_steps = a.max_steps;
         if let Some(s) = &a.initial_state {

@@ -163,6 +163,11 @@ impl Stepper for Auto {
         self.mode == Mode::Explicit && self.dense_from == Mode::Explicit
     }
 
+    fn kink_weights(&self, frac: f64) -> [f64; 2] {
+        // asked only while redo_at_kinks holds: the explicit method's steps
+        self.explicit.kink_weights(frac)
+    }
+
     fn kink_crossed(&mut self) {
         match self.mode {
             Mode::Explicit => self.explicit.kink_crossed(),

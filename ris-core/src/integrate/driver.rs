@@ -86,10 +86,12 @@ pub trait Stepper {
     /// How much of a step's quadrature can see the right-hand side's other branch when a
     /// kink lies at `frac` of it (0 its start, 1 its end): [before, after], the sums of
     /// |b_i| over the stages at or before the kink and at or after it, each plus the share
-    /// of the exact integral on that side (½ frac, ½ (1 − frac)). By default [1, 1], the
-    /// bound for any method whose weights sum to 1. [`StepSettings::kink_error`] uses it.
+    /// of the exact integral on that side (½ frac, ½ (1 − frac)). Asked only of methods
+    /// that [redo steps at kinks](Stepper::redo_at_kinks), for
+    /// [`StepSettings::kink_error`]; by default [3, 3], more than the sum of |b_i| plus ½
+    /// of any explicit Runge–Kutta pair ris ships (Dormand–Prince's largest is 2.14).
     fn kink_weights(&self, _frac: f64) -> [f64; 2] {
-        [1.0, 1.0]
+        [3.0, 3.0]
     }
     /// The scaled error estimate of the last accepted step (at most 1 when accepted; by
     /// default infinite, unknown), against which [`StepSettings::kink_redo_error`] decides
@@ -169,8 +171,9 @@ where
     };
     let mut h = s.begin(p, t0, y0, &mut stats).min(params.h_max);
     let mut kinks = Kinks::new(p, if params.kinks { p.n_kinks() } else { 0 }, t0, y0);
-    // kinks with a bound on their jump may be run across by explicit steps
-    let bounded_kinks = params.kinks && params.kink_error > 0.0 && s.redo_at_kinks();
+    // kinks with a bound on their jump may be run across by explicit steps (asked again
+    // each step: the automatic method switches between explicit and implicit)
+    let bounded_kinks = params.kinks && params.kink_error > 0.0 && params.fixed_step.is_none();
     let mut y_buf = vec![0.0; n];
     let mut y_start = vec![0.0; n];
     let mut t = t0;
@@ -236,7 +239,7 @@ where
         }
         // aim the step at a bounded kink predicted inside it, so that it ends within a
         // hair of the crossing and is kept
-        let aimed = if bounded_kinks && stats.steps > 0 && s.dense().t() == t {
+        let aimed = if bounded_kinks && s.redo_at_kinks() && stats.steps > 0 && s.dense().t() == t {
             kinks.predict(
                 p,
                 |frac| s.kink_weights(frac),
@@ -249,6 +252,11 @@ where
         } else {
             None
         };
+        // an aimed end too close to the start or to the planned end would leave a sliver
+        let planned_end = if hits { limit } else { t + h_step };
+        let aimed = aimed.filter(|ta| {
+            ta - t > 1e3 * hair(t) && planned_end - ta > (0.01 * h_step).max(1e3 * hair(*ta))
+        });
         let (h_step, hits, t_new) = match aimed {
             Some(ta) => (ta - t, true, ta),
             None => (h_step, hits, if hits { limit } else { t + h_step }),
@@ -293,6 +301,7 @@ where
                 let kept = kept.or_else(|| {
                     let d = s.dense();
                     let keep = bounded_kinks
+                        && s.redo_at_kinks()
                         && kinks.bounded_crossings(
                             p,
                             |frac| s.kink_weights(frac),

@@ -47,15 +47,18 @@ pub struct StepSettings {
     /// on them, by the problem's bound ([`super::OdeProblem::kink_jump`]). A step of size h
     /// whose stages run past kink k, from g_k(t₀) to g_k(t₁), is off by at most about
     ///
-    /// |δf_j| ≤ h · |[∂f_j/∂g_k]| · min(|g_k(t₀)|, |g_k(t₁)|)
+    /// |δy_j| ≤ h · |[∂f_j/∂g_k]| · min(|g_k(t₀)| W₋(φ), |g_k(t₁)| W₊(φ))
     ///
     /// (f differs from its smooth continuation across the kink by at most the jump times the
-    /// distance in g, over at most the whole step). The explicit method keeps the step
+    /// distance in g; W₋ and W₊ are the method's quadrature weights on either side of the
+    /// crossing at φ, [`super::driver::Stepper::kink_weights`]; the jump is taken at the
+    /// step's end, or at its start when predicting). The explicit method keeps the step
     /// whole when the sum of these over the kinks it crossed, each weighted as in the
     /// error norm (largest over components), is at most `kink_error`; otherwise it redoes
-    /// the step to end on the earliest kink. It also aims its steps at the kinks it
-    /// predicts from the last step's interpolant, so that most crossings fall within a
-    /// hair of a step's end and are kept. Default [`KINK_ERROR`], 0.1; 0 locates every
+    /// the step to end on the earliest kink. It also aims its steps at the first kink it
+    /// predicts, from the last step's interpolant, to cost more than its share at the step's
+    /// start, so that most crossings fall within a hair of a step's end and are kept. Not
+    /// with fixed steps. Default [`KINK_ERROR`], 0.1; 0 locates every
     /// kink exactly.
     pub kink_error: f64,
     /// Safety factor of the step-size controller (default 0.9).
