@@ -97,11 +97,11 @@ pub fn worst_difference(sys: &System, samples: usize, seed: u64) -> Result<f64> 
     Ok(worst)
 }
 
-/// Checks every N of [`CABINETS`] with the benchmark's system ([`crate::runs::system`]);
+/// Checks every N of `cabinets` with the benchmark's system ([`crate::runs::system`]);
 /// returns the worst relative difference, or an error naming the N that fails.
-pub fn check_all(samples: usize) -> Result<f64> {
+pub fn check_all(cabinets: &[usize], samples: usize) -> Result<f64> {
     let mut worst = 0.0_f64;
-    for n in CABINETS {
+    for &n in cabinets {
         let d = worst_difference(&crate::runs::system(n), samples, 2026 + n as u64)?;
         // written so that NaN fails too
         if d.is_nan() || d > RHS_TOLERANCE {
@@ -118,7 +118,7 @@ mod tests {
 
     #[test]
     fn peer_rhs_matches_ris_generic_model() {
-        let worst = check_all(20_000).unwrap();
+        let worst = check_all(&CABINETS, 20_000).unwrap();
         assert!(worst <= RHS_TOLERANCE, "{worst:e}");
     }
 

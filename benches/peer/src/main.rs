@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo run --release --manifest-path benches/peer/Cargo.toml -- [--quick] [--out DIR]
-//!     [--record FILE] [--ris PATH] [--kink-redo-error E] [--kink-error K]
+//!     [--cabinets LIST] [--record FILE] [--ris PATH] [--kink-redo-error E] [--kink-error K]
 //! ```
 //!
 //! `--record` names the 12 s floor record CSV; without it the record is
@@ -23,16 +23,18 @@ use std::process::Command;
 /// The command line.
 struct Args {
     quick: bool,
+    cabinets: Vec<usize>,
     out: PathBuf,
     record: Option<PathBuf>,
     ris: PathBuf,
 }
 
-const USAGE: &str = "usage: ris-peer [--quick] [--out DIR] [--record FILE] [--ris PATH] [--kink-redo-error E] [--kink-error K]";
+const USAGE: &str = "usage: ris-peer [--quick] [--cabinets LIST] [--out DIR] [--record FILE] [--ris PATH] [--kink-redo-error E] [--kink-error K]";
 
 fn parse_args() -> Result<Args> {
     let mut a = Args {
         quick: false,
+        cabinets: CABINETS.to_vec(),
         out: PathBuf::from("peer-out"),
         record: None,
         ris: Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/release/ris"),
@@ -45,6 +47,16 @@ fn parse_args() -> Result<Args> {
         };
         match flag.as_str() {
             "--quick" => a.quick = true,
+            "--cabinets" => {
+                a.cabinets = value()?
+                    .split(',')
+                    .map(|v| v.trim().parse::<usize>())
+                    .collect::<std::result::Result<_, _>>()
+                    .context("--cabinets: expected a comma list of N, e.g. 3,5,12")?;
+                if a.cabinets.is_empty() || a.cabinets.iter().any(|n| !(1..=12).contains(n)) {
+                    bail!("--cabinets: each N must be 1 to 12\n{USAGE}");
+                }
+            }
             "--out" => a.out = value()?.into(),
             "--record" => a.record = Some(value()?.into()),
             "--ris" => a.ris = value()?.into(),
@@ -107,11 +119,11 @@ fn floor(a: &Args) -> Result<(Floor, PathBuf)> {
 }
 
 /// The rhs check, printed; an error if it fails.
-fn rhs_check(quick: bool) -> Result<f64> {
+fn rhs_check(cabinets: &[usize], quick: bool) -> Result<f64> {
     let samples = if quick { 2_000 } else { 20_000 };
-    let worst = check::check_all(samples)?;
+    let worst = check::check_all(cabinets, samples)?;
     println!(
-        "rhs check: peer vs ris generic model, N = {CABINETS:?}, {samples} random states each \
+        "rhs check: peer vs ris generic model, N = {cabinets:?}, {samples} random states each \
          (balls on sphere, cone and lip): worst relative difference {worst:.2e} (limit {RHS_TOLERANCE:e})"
     );
     Ok(worst)
@@ -193,7 +205,7 @@ fn main() -> Result<()> {
     let (machine, date) = (sysinfo::machine(), sysinfo::date_utc());
     println!("# ris vs diffsol Tsit45 peer\n\nmachine: {machine}\ndate: {date}\n");
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let worst = rhs_check(a.quick)?;
+    let worst = rhs_check(&a.cabinets, a.quick)?;
     let (floor, path) = floor(&a)?;
     println!(
         "record: {} ({} samples, {} s), scale 1, angle 0 deg; e_y = 0.12 m; atol {:e}\n",
@@ -203,7 +215,7 @@ fn main() -> Result<()> {
         ris_peer::runs::ATOL
     );
     let mut m = Measured::default();
-    for n in CABINETS {
+    for &n in &a.cabinets {
         measure_one(n, &floor, Budget::new(a.quick), &mut m)?;
     }
     print_tables(&m);
