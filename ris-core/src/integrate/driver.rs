@@ -706,11 +706,7 @@ impl Kinks {
                 bounded = false;
                 continue;
             };
-            let mut worst = 0.0_f64;
-            for (j, b) in jump.bounds.iter().enumerate() {
-                let i = jump.start + j;
-                worst = worst.max(b / tol.weight(i, y0[i], y1[i]));
-            }
+            let worst = jump.scaled(tol, y0, y1);
             let frac = g0 / (g0 - g1);
             let [before, after] = weights(frac);
             let cost_before = h * g0.abs() * before * worst;
@@ -779,14 +775,7 @@ impl Kinks {
             let Some(jump) = p.kink_jump(k, y0) else {
                 continue;
             };
-            let worst = jump
-                .bounds
-                .iter()
-                .enumerate()
-                .map(|(j, b)| {
-                    b / tol.weight(jump.start + j, y0[jump.start + j], y0[jump.start + j])
-                })
-                .fold(0.0, f64::max);
+            let worst = jump.scaled(tol, y0, y0);
             let (g0, g1) = (self.g_start[k], self.g_trial[k]);
             if h * g0.abs() * weights(frac)[0] * worst <= share {
                 continue;

@@ -110,6 +110,19 @@ pub struct KinkJump {
     pub bounds: [f64; 3],
 }
 
+impl KinkJump {
+    /// The largest bound in units of the error norm's weights, for the states' values `a`
+    /// and `b` at a step's ends: max_j bounds_j / (atol_j + rtol·max(|a_j|, |b_j|)).
+    pub fn scaled(&self, tol: &Tolerances, a: &[f64], b: &[f64]) -> f64 {
+        (self.bounds.iter().enumerate())
+            .map(|(j, bound)| {
+                let i = self.start + j;
+                bound / tol.weight(i, a[i], b[i])
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
 /// Absolute tolerance: one value, or one per state.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Atol {
