@@ -150,6 +150,8 @@ pub struct PeakTracker<'a, M: Model, Gm: GroundMotion> {
     use_bounds: bool,
     /// (quantity, step) pairs the bounds spared sampling
     skipped: usize,
+    /// the current step's bounds on (a, d, θ) (infinite where there are none)
+    bound: [f64; 3],
     x: Vec<f64>,
     dx: Vec<f64>,
     buf: Vec<f64>,
@@ -178,6 +180,7 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
             reach: Reach::of(g),
             use_bounds: true,
             skipped: 0,
+            bound: [f64::INFINITY; 3],
             x: vec![0.0; n],
             dx: vec![0.0; n],
             buf: vec![0.0; n],
@@ -329,6 +332,13 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
                 continue;
             };
             self.carried[q] = tc >= s.t();
+            // the step's bound leaves nothing to find: typically a maximum at its end,
+            // reached by a rise that goes on into the next step
+            let p = &self.peaks;
+            let max = [p.a_max_m_per_s2, p.d_max_m, p.theta_max_rad][q];
+            if self.bound[q] <= max * (1.0 + REFINE_GAIN) {
+                continue;
+            }
             let (lo0, hi0) = (
                 (tc - self.interval).max(s.t_prev()),
                 (tc + self.interval).min(s.t()),
@@ -453,13 +463,15 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
     /// bounds (all of them where there are none); the others' samples and refinement
     /// could change nothing. The bound on a holds for the interpolant's derivative, not
     /// for the model's right-hand side.
-    fn live(&self, s: &dyn DenseOutput) -> Live {
+    fn live(&mut self, s: &dyn DenseOutput) -> Live {
+        self.bound = [f64::INFINITY; 3];
         if !self.use_bounds {
             return [true; 3];
         }
         let Some(bound) = step_bounds(s, self.ground, &self.reach) else {
             return [true; 3];
         };
+        self.bound = bound;
         let p = &self.peaks;
         let max = [p.a_max_m_per_s2, p.d_max_m, p.theta_max_rad];
         let mut live = [0, 1, 2].map(|q| bound[q] > max[q]);
@@ -467,6 +479,10 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
         live
     }
 }
+
+/// The relative gain below which a maximum is not refined: where the step's bound is
+/// within it of the maximum sampled, refining could change the peak by no more.
+const REFINE_GAIN: f64 = 3e-12;
 
 /// Which of the peak quantities (a, d, θ) a step's samples must look at.
 type Live = [bool; 3];
@@ -973,8 +989,9 @@ mod tests {
     }
 
     /// The tracker that samples every step (no bounds) and the one that skips the steps
-    /// its bounds cover, driven by the same integration, find the same peaks to the bit,
-    /// at the same times, over the same sample count: the bounds only skip work. Both the
+    /// its bounds cover, driven by the same integration, find the same peaks to within
+    /// [`REFINE_GAIN`] (the refinements the bounds show pointless), at the same times to
+    /// 10 µs, over the same sample count: the bounds only skip work. Both the
     /// built-in floor (steps between samples: a bounded) and the free-response pulse (not
     /// a straight line: only d and θ bounded) are checked, for N = 1 and 4 and both
     /// samplings.
@@ -1003,7 +1020,44 @@ mod tests {
                     Dopri5::new(Dopri5Settings::new(tol))
                         .integrate(&problem, 0.0, &x0, span, &mut both)
                         .unwrap();
-                    assert_eq!(bounded.peaks, every.peaks, "N = {n}, {sampling:?}");
+                    let (b, e) = (&bounded.peaks, &every.peaks);
+                    let what = format!("N = {n}, {sampling:?}: {b:?} against {e:?}");
+                    // the bounds skip refinements that could add at most REFINE_GAIN
+                    let pairs = [
+                        (
+                            b.a_max_m_per_s2,
+                            e.a_max_m_per_s2,
+                            b.a_max_time_s,
+                            e.a_max_time_s,
+                        ),
+                        (b.d_max_m, e.d_max_m, b.d_max_time_s, e.d_max_time_s),
+                        (
+                            b.theta_max_rad,
+                            e.theta_max_rad,
+                            b.theta_max_time_s,
+                            e.theta_max_time_s,
+                        ),
+                    ];
+                    for (vb, ve, tb, te) in pairs {
+                        assert!(vb <= ve && ve - vb <= REFINE_GAIN * ve, "{what}");
+                        assert!((tb - te).abs() < 1e-5, "{what}");
+                    }
+                    assert_eq!(
+                        (
+                            b.a_max_cabinet,
+                            b.d_max_bearing,
+                            b.samples,
+                            b.first_impact_time_s
+                        ),
+                        (
+                            e.a_max_cabinet,
+                            e.d_max_bearing,
+                            e.samples,
+                            e.first_impact_time_s
+                        ),
+                        "{what}"
+                    );
+                    assert_eq!(b.sample_interval_s, e.sample_interval_s, "{what}");
                     assert!(
                         bounded.skipped > 0,
                         "N = {n}, {sampling:?}: nothing skipped"

@@ -115,6 +115,15 @@ fn sign(v: f64) -> i8 {
     }
 }
 
+/// Whether a kink function on reference side `r` (0: none yet) went from `g0`, not across,
+/// to `g1`, strictly across: `r ≠ 0`, sign(g1) = −r and sign(g0) ≠ −r, without branches
+/// (every step asks it of every function).
+#[inline]
+fn crossed_against(r: i8, g0: f64, g1: f64) -> bool {
+    let r = f64::from(r);
+    (r * g1 < 0.0) & !(r * g0 < 0.0)
+}
+
 /// Integrates from (t0, y0) to t_end with stepper `s`, under the tolerances' check, step
 /// limit, step budget and kink setting of `params` (the method's own [`StepSettings`]).
 pub fn drive<S, P, O>(
@@ -554,7 +563,7 @@ impl Kinks {
         p.kinks(t_new, trial, &mut self.g_trial);
         for k in 0..self.g_ref.len() {
             let (g0, g1, r) = (self.g_start[k], self.g_trial[k], self.g_ref[k]);
-            if r != 0 && sign(g1) == -r && sign(g0) != -r && g0 != g1 {
+            if crossed_against(r, g0, g1) && g0 != g1 {
                 let frac = (g0 / (g0 - g1)).clamp(0.0, 1.0);
                 let aim = 1.02 * frac * h_step;
                 if aim > 1e-3 * h_step {
@@ -573,10 +582,10 @@ impl Kinks {
         if !self.g_ref.is_empty() {
             p.kinks(t_end, y_end, &mut self.g_end);
         }
-        self.any_crossed = (0..self.g_ref.len()).any(|k| {
-            let r = self.g_ref[k];
-            r != 0 && sign(self.g_end[k]) == -r && sign(self.g_start[k]) != -r
-        });
+        self.any_crossed = (self.g_ref.iter().zip(&self.g_start).zip(&self.g_end))
+            .fold(false, |any, ((r, g0), g1)| {
+                any | crossed_against(*r, *g0, *g1)
+            });
     }
 
     /// Which kink functions crossed zero against their reference signs in the measured
@@ -585,7 +594,7 @@ impl Kinks {
         let mut crossed = Crossed::None;
         for k in 0..self.g_ref.len() {
             let (r, g0, g1) = (self.g_ref[k], self.g_start[k], self.g_end[k]);
-            if r != 0 && sign(g1) == -r && sign(g0) != -r {
+            if crossed_against(r, g0, g1) {
                 if !p.kink_is_mild(k) {
                     return Crossed::Strong;
                 }
@@ -624,7 +633,7 @@ impl Kinks {
         for k in 0..g_ref.len() {
             let s = g_ref[k];
             let passed = self.at_start.iter().any(|(j, _)| *j == k);
-            if s != 0 && sign(g_end[k]) == -s && sign(g_start[k]) != -s && !passed {
+            if crossed_against(s, g_start[k], g_end[k]) && !passed {
                 let (g0, g1) = (g_start[k], g_end[k]);
                 let frac = if g0 != g1 { g0 / (g0 - g1) } else { 0.0 };
                 self.order.push((frac, k));
@@ -698,7 +707,7 @@ impl Kinks {
         let mut bounded = true;
         for k in 0..self.g_ref.len() {
             let (r, g0, g1) = (self.g_ref[k], self.g_start[k], self.g_end[k]);
-            if r == 0 || sign(g1) != -r || sign(g0) == -r {
+            if !crossed_against(r, g0, g1) {
                 continue;
             }
             count += 1;
@@ -747,10 +756,12 @@ impl Kinks {
         // kink is near enough to extrapolate for
         if self.t_prev < self.t_start {
             let reach = 2.0 * h / (self.t_start - self.t_prev);
-            let near = (0..self.g_ref.len()).any(|k| {
+            let near = (0..self.g_ref.len()).fold(false, |near, k| {
                 let (s, g0) = (self.g_ref[k], self.g_start[k]);
                 let ahead = g0 + (g0 - self.g_prev[k]) * reach;
-                s != 0 && sign(g0) != -s && sign(ahead) != s
+                // on the reference side (or on the root) now, and not ahead
+                let sf = f64::from(s);
+                near | ((s != 0) & !(sf * g0 < 0.0) & !(sf * ahead > 0.0))
             });
             if !near {
                 return None;
@@ -761,7 +772,7 @@ impl Kinks {
         self.order.clear();
         for k in 0..self.g_ref.len() {
             let (s, g0, g1) = (self.g_ref[k], self.g_start[k], self.g_trial[k]);
-            if s != 0 && sign(g1) == -s && sign(g0) != -s {
+            if crossed_against(s, g0, g1) {
                 self.order.push((g0 / (g0 - g1), k));
             }
         }
@@ -811,10 +822,14 @@ impl Kinks {
     /// current point.
     fn advance(&mut self, t: f64) {
         for (r, v) in self.g_ref.iter_mut().zip(&self.g_end) {
-            let s = sign(*v);
-            if s != 0 {
-                *r = s;
-            }
+            // the side the function is on, kept where it is on its root
+            *r = if *v > 0.0 {
+                1
+            } else if *v < 0.0 {
+                -1
+            } else {
+                *r
+            };
         }
         std::mem::swap(&mut self.g_prev, &mut self.g_start);
         self.g_start.copy_from_slice(&self.g_end);
