@@ -23,6 +23,7 @@ pub struct Bernstein {
 impl Bernstein {
     /// The polynomial of `coeffs[..=degree]` over the times `span`; `scale` is the size of
     /// the terms its evaluation sums (the slack is a small multiple of it).
+    #[inline]
     pub fn new(coeffs: [f64; MAX_DEGREE + 1], degree: usize, scale: f64, span: [f64; 2]) -> Self {
         assert!(degree <= MAX_DEGREE, "degree {degree} above {MAX_DEGREE}");
         Self {
@@ -34,6 +35,7 @@ impl Bernstein {
     }
 
     /// The times [t₀, t₁] the polynomial is defined over (s = 0 and s = 1).
+    #[inline]
     pub fn span(&self) -> [f64; 2] {
         self.span
     }
@@ -44,25 +46,33 @@ impl Bernstein {
     }
 
     /// The coefficients b₀..bₙ.
+    #[inline]
     pub fn coeffs(&self) -> &[f64] {
         &self.coeffs[..=self.degree]
     }
 
     /// [lo, hi] enclosing every value of the polynomial over the step.
+    #[inline]
     pub fn range(&self) -> [f64; 2] {
-        let c = self.coeffs();
-        let lo = c.iter().fold(f64::INFINITY, |m, v| m.min(*v));
-        let hi = c.iter().fold(f64::NEG_INFINITY, |m, v| m.max(*v));
+        // over the whole array, the unused coefficients masked: the loop unrolls
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (i, c) in self.coeffs.iter().enumerate() {
+            if i <= self.degree {
+                (lo, hi) = (lo.min(*c), hi.max(*c));
+            }
+        }
         [lo - self.slack, hi + self.slack]
     }
 
     /// The largest |value| over the step.
+    #[inline]
     pub fn max_abs(&self) -> f64 {
         let [lo, hi] = self.range();
         lo.abs().max(hi.abs())
     }
 
     /// The derivative in t (degree n − 1; that of a constant is zero).
+    #[inline]
     pub fn derivative(&self) -> Self {
         let n = self.degree;
         let mut coeffs = [0.0; MAX_DEGREE + 1];
@@ -70,8 +80,10 @@ impl Bernstein {
             return Self::new(coeffs, 0, 0.0, self.span);
         }
         let f = n as f64 / (self.span[1] - self.span[0]);
-        for i in 0..n {
-            coeffs[i] = f * (self.coeffs[i + 1] - self.coeffs[i]);
+        for i in 0..MAX_DEGREE {
+            if i < n {
+                coeffs[i] = f * (self.coeffs[i + 1] - self.coeffs[i]);
+            }
         }
         let mut d = Self::new(coeffs, n - 1, 0.0, self.span);
         d.slack = 2.0 * f * self.slack + 1e-12 * f * self.scale_of_coeffs();
@@ -80,6 +92,7 @@ impl Bernstein {
 
     /// The polynomial plus the straight line from `a0` at the span's start to `a1` at its
     /// end (elevated to this degree: coefficient i gains a0 + (i/n)(a1 − a0)).
+    #[inline]
     pub fn plus_linear(&self, a0: f64, a1: f64) -> Self {
         let n = self.degree.max(1);
         let mut out = *self;
@@ -88,8 +101,10 @@ impl Bernstein {
             out.coeffs[1] = out.coeffs[0];
         }
         out.degree = n;
-        for i in 0..=n {
-            out.coeffs[i] += a0 + (i as f64 / n as f64) * (a1 - a0);
+        for (i, c) in out.coeffs.iter_mut().enumerate() {
+            if i <= n {
+                *c += a0 + FRACTIONS[n][i] * (a1 - a0);
+            }
         }
         out.slack += 1e-12 * (a0.abs() + a1.abs());
         out
@@ -106,10 +121,33 @@ impl Bernstein {
         b[0]
     }
 
+    #[inline]
     fn scale_of_coeffs(&self) -> f64 {
-        self.coeffs().iter().map(|c| c.abs()).sum()
+        let mut sum = 0.0;
+        for (i, c) in self.coeffs.iter().enumerate() {
+            if i <= self.degree {
+                sum += c.abs();
+            }
+        }
+        sum
     }
 }
+
+/// i/n for every degree n ≤ [`MAX_DEGREE`] (row 0 unused): the weights that elevate a
+/// straight line to degree n, without a division per coefficient.
+const FRACTIONS: [[f64; MAX_DEGREE + 1]; MAX_DEGREE + 1] = {
+    let mut f = [[0.0; MAX_DEGREE + 1]; MAX_DEGREE + 1];
+    let mut n = 1;
+    while n <= MAX_DEGREE {
+        let mut i = 0;
+        while i <= n {
+            f[n][i] = i as f64 / n as f64;
+            i += 1;
+        }
+        n += 1;
+    }
+    f
+};
 
 #[cfg(test)]
 mod tests {

@@ -94,7 +94,7 @@ impl Interpolated {
                 let axis = |a: usize| match kind {
                     Interpolation::Linear => {
                         let (y0, y1) = (record.accel[k][a], record.accel[k + 1][a]);
-                        [y0, (y1 - y0) * record.inv_span[k], 0.0, 0.0]
+                        [y0, (y1 - y0) * record.inv_span(k), 0.0, 0.0]
                     }
                     Interpolation::Cubic => eno_cubic(&record.time, &record.accel, a, k),
                     Interpolation::Spline => spline_piece(&record, &curvatures[a], a, k),

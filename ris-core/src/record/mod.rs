@@ -69,9 +69,20 @@ pub struct Record {
     uniform_dt: Option<f64>,
     /// 1/dt for a uniform record: the segment index by a multiplication
     inv_dt: f64,
-    /// 1/(t_{k+1} − t_k) per segment: the interpolation weight without a division (the
-    /// integrators and the peak sampling look the record up several times per step)
-    inv_span: Vec<f64>,
+    /// The segments between samples, each with its ends and 1/(t_{k+1} − t_k): a look-up
+    /// reads one of them, and weighs without a division (the integrators and the peak
+    /// sampling look the record up several times per step)
+    segments: Vec<Segment>,
+}
+
+/// The straight line of a record between samples k and k + 1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Segment {
+    t0: f64,
+    t1: f64,
+    inv_span: f64,
+    a0: [f64; 2],
+    a1: [f64; 2],
 }
 
 impl Record {
@@ -127,7 +138,15 @@ impl Record {
             .iter()
             .enumerate()
             .all(|(k, t)| (t - (time[0] + k as f64 * dt)).abs() <= 1e-9 * dt);
-        let inv_span = time.windows(2).map(|w| 1.0 / (w[1] - w[0])).collect();
+        let segments = (time.windows(2).zip(accel.windows(2)))
+            .map(|(t, a)| Segment {
+                t0: t[0],
+                t1: t[1],
+                inv_span: 1.0 / (t[1] - t[0]),
+                a0: a[0],
+                a1: a[1],
+            })
+            .collect();
         Ok(Self {
             name: name.to_string(),
             description: String::new(),
@@ -137,7 +156,7 @@ impl Record {
             warnings,
             uniform_dt: uniform.then_some(dt),
             inv_dt: 1.0 / dt,
-            inv_span,
+            segments,
         })
     }
 
@@ -179,22 +198,28 @@ impl Record {
     /// The index k with time[k] <= t < time[k+1] (t inside the record).
     #[inline]
     fn segment(&self, t: f64) -> usize {
-        let n = self.time.len();
+        let segs = &self.segments;
+        let last = segs.len() - 1;
         let k = match self.uniform_dt {
             Some(_) => {
-                let mut k = ((t - self.time[0]) * self.inv_dt) as usize;
-                k = k.min(n - 2);
+                let mut k = ((t - segs[0].t0) * self.inv_dt) as usize;
+                k = k.min(last);
                 // guard the rounding of the division
-                if self.time[k] > t {
+                if segs[k].t0 > t {
                     k -= 1;
-                } else if self.time[k + 1] <= t && k + 2 < n {
+                } else if segs[k].t1 <= t && k < last {
                     k += 1;
                 }
                 k
             }
             None => self.time.partition_point(|x| *x <= t).saturating_sub(1),
         };
-        k.min(n - 2)
+        k.min(last)
+    }
+
+    /// 1/(t_{k+1} − t_k) of segment k.
+    pub(crate) fn inv_span(&self, k: usize) -> f64 {
+        self.segments[k].inv_span
     }
 
     /// The peak of |ü_g| over the record (m/s²) and its time.
@@ -275,9 +300,9 @@ impl Signal for Record {
         if t < self.time[0] || t > self.time[n - 1] {
             return [0.0, 0.0];
         }
-        let k = self.segment(t);
-        let w = (t - self.time[k]) * self.inv_span[k];
-        let (a, b) = (self.accel[k], self.accel[k + 1]);
+        let seg = &self.segments[self.segment(t)];
+        let w = (t - seg.t0) * seg.inv_span;
+        let (a, b) = (seg.a0, seg.a1);
         [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]
     }
     fn breakpoints(&self) -> &[f64] {
@@ -295,8 +320,7 @@ impl Signal for Record {
             return false;
         }
         // one segment holds both ends: no sample strictly between them
-        let k = self.segment(t0);
-        t1 <= self.time[k + 1]
+        t1 <= self.segments[self.segment(t0)].t1
     }
 }
 
