@@ -37,7 +37,8 @@ impl Auto {
     /// An automatic integrator with these settings: both methods take their common
     /// [`ImplicitSettings::step`], Dormand–Prince its default controller.
     pub fn new(settings: ImplicitSettings) -> Self {
-        let explicit = Dopri5::new(Dopri5Settings::new(settings.step.clone()));
+        let explicit =
+            Dopri5::new(Dopri5Settings::new(settings.step.clone()).with_stiffness_detection(true));
         Self {
             explicit,
             implicit: Rodas4::new(settings.clone()),

@@ -7,7 +7,8 @@
 //! sample times of a piecewise-linear record) and, with kinks on, on the bowl's kinks. The
 //! right-hand side is continuous there, so the first-same-as-last stage stays valid and
 //! costs no extra evaluation. Hairer's stiffness test (h|λ| from the last two stages)
-//! runs on every step; [`Dopri5::stiffness`] reports it for automatic method choice.
+//! runs on every step when [`Dopri5Settings::stiffness_detection`] is on (the automatic
+//! method turns it on); [`Dopri5::stiffness`] reports it.
 
 use super::driver::{Attempt, Stepper, drive};
 use super::{
@@ -28,6 +29,9 @@ pub struct Dopri5Settings {
     pub beta: f64,
     /// Bounds on h_new/h (default 0.2, 10).
     pub factor_bounds: (f64, f64),
+    /// Whether each accepted step measures [`Dopri5::stiffness`] (default off: it costs two
+    /// passes over the state a step, and only a method switch reads it).
+    pub stiffness_detection: bool,
 }
 
 impl Default for Dopri5Settings {
@@ -43,6 +47,7 @@ impl Dopri5Settings {
             step,
             beta: 0.04,
             factor_bounds: (0.2, 10.0),
+            stiffness_detection: false,
         }
     }
 
@@ -55,6 +60,12 @@ impl Dopri5Settings {
     /// With these bounds on h_new/h.
     pub fn with_factor_bounds(mut self, factor_bounds: (f64, f64)) -> Self {
         self.factor_bounds = factor_bounds;
+        self
+    }
+
+    /// With stiffness detection on or off.
+    pub fn with_stiffness_detection(mut self, on: bool) -> Self {
+        self.stiffness_detection = on;
         self
     }
 }
@@ -191,7 +202,8 @@ impl Dopri5 {
     }
 
     /// Hairer's stiffness measure h|λ| of the last accepted step (above ≈ 3.3 the step is
-    /// limited by stability, not accuracy).
+    /// limited by stability, not accuracy); 0 unless
+    /// [`Dopri5Settings::stiffness_detection`] is on.
     pub fn stiffness(&self) -> f64 {
         self.stiff_h_lambda
     }
@@ -313,6 +325,21 @@ impl Dopri5 {
         error_norm(err, y, yn, &self.settings.step.tol)
     }
 
+    /// Hairer's stiffness detection on the step h just computed: h|λ| ≈ h ‖k7 − k6‖ /
+    /// ‖y_new − y_stage6‖.
+    fn detect_stiffness(&mut self, h: f64) {
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..self.y.len() {
+            num += (self.k[6][i] - self.k[5][i]).powi(2);
+            den += (self.y_new[i] - self.y_stage[i]).powi(2);
+        }
+        self.stiff_h_lambda = if den > 0.0 {
+            h * (num / den).sqrt()
+        } else {
+            0.0
+        };
+    }
+
     fn build_dense(&mut self, t: f64, t_new: f64, h: f64) {
         let n = self.y.len();
         let d = &mut self.dense;
@@ -412,17 +439,9 @@ impl Stepper for Dopri5 {
         stats.rhs_evals += 6;
         let expo = 0.2 - 0.75 * beta;
         if fixed.is_some() || err <= 1.0 {
-            // Hairer's stiffness detection: h|λ| ≈ h ‖k7 − k6‖ / ‖y_new − y_stage6‖
-            let (mut num, mut den) = (0.0, 0.0);
-            for i in 0..self.y.len() {
-                num += (self.k[6][i] - self.k[5][i]).powi(2);
-                den += (self.y_new[i] - self.y_stage[i]).powi(2);
+            if self.settings.stiffness_detection {
+                self.detect_stiffness(h);
             }
-            self.stiff_h_lambda = if den > 0.0 {
-                h * (num / den).sqrt()
-            } else {
-                0.0
-            };
             self.build_dense(self.t, t_new, h);
             std::mem::swap(&mut self.y, &mut self.y_new);
             self.k.swap(0, 6);
