@@ -105,13 +105,16 @@ pub trait Stepper {
     fn y(&self) -> &[f64];
 }
 
-fn sign(v: f64) -> i8 {
+/// The side of its root a kink function's value is on: 1, −1, or 0 on the root (and for
+/// NaN). Sides are kept as floats, so that the loops over every function compare without
+/// conversions and vectorise.
+fn sign(v: f64) -> f64 {
     if v > 0.0 {
-        1
+        1.0
     } else if v < 0.0 {
-        -1
+        -1.0
     } else {
-        0
+        0.0
     }
 }
 
@@ -119,8 +122,7 @@ fn sign(v: f64) -> i8 {
 /// to `g1`, strictly across: `r ≠ 0`, sign(g1) = −r and sign(g0) ≠ −r, without branches
 /// (every step asks it of every function).
 #[inline]
-fn crossed_against(r: i8, g0: f64, g1: f64) -> bool {
-    let r = f64::from(r);
+fn crossed_against(r: f64, g0: f64, g1: f64) -> bool {
     (r * g1 < 0.0) & !(r * g0 < 0.0)
 }
 
@@ -497,7 +499,7 @@ enum Crossed {
 /// allocate. With no kink functions every method is a no-op.
 struct Kinks {
     /// Reference sign per function (0 until the state leaves its root).
-    g_ref: Vec<i8>,
+    g_ref: Vec<f64>,
     /// Values at the current point.
     g_start: Vec<f64>,
     /// Values at the end of the last accepted step (or at the kink it was cut at).
@@ -515,7 +517,7 @@ struct Kinks {
     /// the crossed functions in the order their roots are solved for
     order: Vec<(f64, usize)>,
     crossed: Vec<usize>,
-    before: Vec<i8>,
+    before: Vec<f64>,
     /// Kinks crossed at a step's start that [`Self::earliest_crossing`] passes over, with
     /// their costs ([`Self::bounded_crossings`]).
     at_start: Vec<(usize, f64)>,
@@ -524,7 +526,7 @@ struct Kinks {
 impl Kinks {
     fn new<P: OdeProblem + ?Sized>(p: &P, nk: usize, t0: f64, y0: &[f64]) -> Self {
         let mut k = Self {
-            g_ref: vec![0; nk],
+            g_ref: vec![0.0; nk],
             g_start: vec![0.0; nk],
             g_end: vec![0.0; nk],
             g_trial: vec![0.0; nk],
@@ -760,8 +762,7 @@ impl Kinks {
                 let (s, g0) = (self.g_ref[k], self.g_start[k]);
                 let ahead = g0 + (g0 - self.g_prev[k]) * reach;
                 // on the reference side (or on the root) now, and not ahead
-                let sf = f64::from(s);
-                near | ((s != 0) & !(sf * g0 < 0.0) & !(sf * ahead > 0.0))
+                near | ((s != 0.0) & !(s * g0 < 0.0) & !(s * ahead > 0.0))
             });
             if !near {
                 return None;
@@ -822,14 +823,10 @@ impl Kinks {
     /// current point.
     fn advance(&mut self, t: f64) {
         for (r, v) in self.g_ref.iter_mut().zip(&self.g_end) {
-            // the side the function is on, kept where it is on its root
-            *r = if *v > 0.0 {
-                1
-            } else if *v < 0.0 {
-                -1
-            } else {
-                *r
-            };
+            // the side the function is on, kept where it is on its root (two selects, not
+            // a branch: the loop vectorises)
+            let kept = if *v > 0.0 { 1.0 } else { *r };
+            *r = if *v < 0.0 { -1.0 } else { kept };
         }
         std::mem::swap(&mut self.g_prev, &mut self.g_start);
         self.g_start.copy_from_slice(&self.g_end);
@@ -848,7 +845,7 @@ fn illinois(
     mut hi: f64,
     mut g_lo: f64,
     mut g_hi: f64,
-    s: i8,
+    s: f64,
     tol: f64,
     y: &mut [f64],
 ) -> f64 {
