@@ -4,7 +4,7 @@
 
 pub use crate::energy::{Energy, energy};
 use crate::geometry::Geometry;
-use crate::integrate::{Bernstein, DenseOutput, Observer};
+use crate::integrate::{Bernstein, DenseOutput, KeptStep, Observer};
 use crate::kinematics::Rotation;
 use crate::kinematics::max_bearing_displacement_sq_at;
 pub use crate::kinematics::{
@@ -153,6 +153,8 @@ pub struct PeakTracker<'a, M: Model, Gm: GroundMotion> {
     /// the current step's bounds on (a, d, θ) (infinite where there are none)
     bound: [f64; 3],
     x: Vec<f64>,
+    /// the sampled state, held while a refinement put off runs in the middle of a sample
+    x_hold: Vec<f64>,
     dx: Vec<f64>,
     buf: Vec<f64>,
     acc: Vec<[f64; 2]>,
@@ -160,8 +162,25 @@ pub struct PeakTracker<'a, M: Model, Gm: GroundMotion> {
     new_max: [Option<f64>; 3],
     /// maxima sampled at the end of the last step, whose peak may lie in this one
     carried: [bool; 3],
-    /// The peaks so far.
-    pub peaks: Peaks,
+    /// refinements of such maxima over the end of the step they were sampled in, put off
+    /// until a later sample shows whether they could matter, with the steps kept for them
+    pending: [Option<Pending>; 3],
+    kept: [KeptStep; 3],
+    /// refinements put off, and those of them dropped
+    put_off: usize,
+    dropped: usize,
+    /// The peaks so far (refinements still pending are settled by
+    /// [`PeakTracker::finish`]).
+    peaks: Peaks,
+}
+
+/// A refinement put off ([`PeakTracker::refine`]): the window and the sampled maximum's
+/// time in the kept step, and the step's bound on the quantity.
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    window: (f64, f64),
+    tc: f64,
+    bound: f64,
 }
 
 impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
@@ -182,10 +201,15 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
             skipped: 0,
             bound: [f64::INFINITY; 3],
             x: vec![0.0; n],
+            x_hold: vec![0.0; n],
             dx: vec![0.0; n],
             buf: vec![0.0; n],
             new_max: [None; 3],
             carried: [false; 3],
+            pending: [None; 3],
+            kept: Default::default(),
+            put_off: 0,
+            dropped: 0,
             acc: vec![[0.0; 2]; g.cabinets],
             peaks: Peaks {
                 a_max_m_per_s2: 0.0,
@@ -266,6 +290,16 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
             self.new_max[D] = Some(t);
         }
         if p.first_impact_time_s.is_none() && d >= p.impact_limit_m {
+            // a refinement put off lies earlier: it may find a grazing impact first (the
+            // sample's state is held over the search, which interpolates into x)
+            if self.pending[D].is_some_and(|w| w.bound >= self.peaks.impact_limit_m) {
+                std::mem::swap(&mut self.x, &mut self.x_hold);
+                self.settle(D, true);
+                std::mem::swap(&mut self.x, &mut self.x_hold);
+            }
+        }
+        let p = &mut self.peaks;
+        if p.first_impact_time_s.is_none() && d >= p.impact_limit_m {
             p.first_impact_time_s = Some(match step {
                 Some(s) => locate_crossing(g, s, self.last_t, t, p.impact_limit_m, &mut self.buf),
                 None => t,
@@ -319,8 +353,15 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
     /// sampled at the step's end is searched for again over the first sample interval of
     /// the next step, where its peak may lie, unless that step samples a larger value. A
     /// quantity that cannot beat its maximum in the step (`live`) is not searched.
+    ///
+    /// A maximum sampled at the step's end is usually a rise that goes on into the next
+    /// step, where the search over this step's end finds nothing more. That search is put
+    /// off ([`Pending`], with a copy of the step) until the next step's samples: if they
+    /// reach this step's bound it could not matter and is dropped, else it runs then. A
+    /// step that cannot be kept is searched at once.
     fn refine(&mut self, s: &dyn DenseOutput, live: Live) {
         for q in 0..3 {
+            self.settle(q, false);
             let carried = std::mem::take(&mut self.carried[q]);
             if !live[q] {
                 continue;
@@ -334,21 +375,65 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
             self.carried[q] = tc >= s.t();
             // the step's bound leaves nothing to find: typically a maximum at its end,
             // reached by a rise that goes on into the next step
-            let p = &self.peaks;
-            let max = [p.a_max_m_per_s2, p.d_max_m, p.theta_max_rad][q];
-            if self.bound[q] <= max * (1.0 + REFINE_GAIN) {
+            if self.bound[q] <= self.max(q) * (1.0 + REFINE_GAIN) {
                 continue;
             }
-            let (lo0, hi0) = (
+            let window = (
                 (tc - self.interval).max(s.t_prev()),
                 (tc + self.interval).min(s.t()),
             );
-            if !(hi0 > lo0) {
+            if !(window.1 > window.0) {
                 continue;
             }
-            let (best, tb) = self.brent_maximum(s, q, (lo0, hi0), tc);
-            self.improve(s, q, best, tb, lo0);
+            let m = match self.sampling {
+                PeakSampling::Dense => BALLS,
+                PeakSampling::Model => self.x.len(),
+            };
+            if self.carried[q] && s.keep(m, &mut self.kept[q]) {
+                let bound = self.bound[q];
+                self.pending[q] = Some(Pending { window, tc, bound });
+                self.put_off += 1;
+                continue;
+            }
+            let (best, tb) = self.brent_maximum(s, q, window, tc);
+            self.improve(s, q, best, tb, window.0);
         }
+    }
+
+    /// The maximum of quantity `q` so far.
+    fn max(&self, q: usize) -> f64 {
+        let p = &self.peaks;
+        [p.a_max_m_per_s2, p.d_max_m, p.theta_max_rad][q]
+    }
+
+    /// Runs the refinement of quantity `q` put off, unless the maximum has reached its
+    /// bound since (`always`: whatever the maximum).
+    fn settle(&mut self, q: usize, always: bool) {
+        let Some(Pending { window, tc, bound }) = self.pending[q].take() else {
+            return;
+        };
+        if !always && self.max(q) >= bound {
+            self.dropped += 1;
+            return;
+        }
+        let kept = std::mem::take(&mut self.kept[q]);
+        let (best, tb) = self.brent_maximum(&kept, q, window, tc);
+        self.improve(&kept, q, best, tb, window.0);
+        self.kept[q] = kept;
+    }
+
+    /// The peaks, once the refinements still put off have run.
+    pub fn finish(mut self) -> Peaks {
+        for q in 0..3 {
+            self.settle(q, false);
+        }
+        self.peaks
+    }
+
+    /// The peaks so far, without the refinements still put off (see
+    /// [`PeakTracker::finish`]).
+    pub fn peaks_so_far(&self) -> &Peaks {
+        &self.peaks
     }
 
     /// The largest value of quantity `q` on [lo, hi] near `tc`, and where: Brent's method
@@ -962,7 +1047,7 @@ mod tests {
             tr.start(0.0, &Rocking::new(n, (0.0, 0.0), peak).ends[0]);
             let _ = tr.step(&Rocking::new(n, (0.0, split), peak));
             let _ = tr.step(&Rocking::new(n, (split, 0.02), peak));
-            let p = &tr.peaks;
+            let p = &tr.finish();
             assert!(
                 (p.theta_max_rad - Rocking::A).abs() < 1e-10,
                 "split {split}: θ_max {} vs {}",
@@ -1020,7 +1105,8 @@ mod tests {
                     Dopri5::new(Dopri5Settings::new(tol))
                         .integrate(&problem, 0.0, &x0, span, &mut both)
                         .unwrap();
-                    let (b, e) = (&bounded.peaks, &every.peaks);
+                    let skipped = bounded.skipped;
+                    let (b, e) = (&bounded.finish(), &every.finish());
                     let what = format!("N = {n}, {sampling:?}: {b:?} against {e:?}");
                     // the bounds skip refinements that could add at most REFINE_GAIN
                     let pairs = [
@@ -1058,10 +1144,89 @@ mod tests {
                         "{what}"
                     );
                     assert_eq!(b.sample_interval_s, e.sample_interval_s, "{what}");
-                    assert!(
-                        bounded.skipped > 0,
-                        "N = {n}, {sampling:?}: nothing skipped"
-                    );
+                    assert!(skipped > 0, "N = {n}, {sampling:?}: nothing skipped");
+                }
+            }
+        }
+    }
+
+    /// A step seen through this wrapper cannot be kept: its refinements run at once.
+    struct Unkept<'a>(&'a dyn DenseOutput);
+
+    impl DenseOutput for Unkept<'_> {
+        fn t_prev(&self) -> f64 {
+            self.0.t_prev()
+        }
+        fn t(&self) -> f64 {
+            self.0.t()
+        }
+        fn y_prev(&self) -> &[f64] {
+            self.0.y_prev()
+        }
+        fn y(&self) -> &[f64] {
+            self.0.y()
+        }
+        fn interpolate(&self, t: f64, out: &mut [f64]) {
+            self.0.interpolate(t, out)
+        }
+        fn interpolate_derivative(&self, t: f64, out: &mut [f64]) {
+            self.0.interpolate_derivative(t, out)
+        }
+        fn bernstein(&self, k: usize) -> Option<Bernstein> {
+            self.0.bernstein(k)
+        }
+    }
+
+    /// Passes each step to the second tracker unkept.
+    struct KeptAndUnkept<'t, 'm, M: Model, Gm: GroundMotion>(
+        &'t mut PeakTracker<'m, M, Gm>,
+        &'t mut PeakTracker<'m, M, Gm>,
+    );
+
+    impl<M: Model, Gm: GroundMotion> Observer for KeptAndUnkept<'_, '_, M, Gm> {
+        fn start(&mut self, t0: f64, y0: &[f64]) {
+            self.0.start(t0, y0);
+            self.1.start(t0, y0);
+        }
+        fn step(&mut self, s: &dyn DenseOutput) -> ControlFlow<()> {
+            let _ = self.0.step(s);
+            self.1.step(&Unkept(s))
+        }
+    }
+
+    /// Refinements put off until the next step (and dropped where its samples reach the
+    /// bound) find the same peaks, to the bit, as refinements run at once, on the built-in
+    /// floor with impacts (scale 1.5: a first impact is located) and without, for N = 1
+    /// and 4 and both samplings; and they do put some off and drop some.
+    #[test]
+    fn refinements_put_off_change_no_peak() {
+        use crate::integrate::{Dopri5, Dopri5Settings, Integrator, StepSettings, Tolerances};
+        use crate::model::{Forced, GenericModel};
+        use crate::record::{Excitation, builtin};
+        use crate::system::System;
+        for scale in [0.6, 1.5] {
+            let floor = Excitation::new(builtin::surrogate(), scale, 30.0);
+            for n in [1, 4] {
+                let mut sys = System::with_cabinets(n);
+                sys.ey_m = 0.12;
+                let model = GenericModel::new(&sys).unwrap();
+                for sampling in [PeakSampling::Dense, PeakSampling::Model] {
+                    let mut kept = PeakTracker::new(&model, &floor, 1e-3, sampling);
+                    let mut unkept = PeakTracker::new(&model, &floor, 1e-3, sampling);
+                    let problem = Forced::new(&model, &floor);
+                    let tol = StepSettings::new(Tolerances::new(1e-6, 1e-9));
+                    let x0 = vec![0.0; model.n_states()];
+                    let mut both = KeptAndUnkept(&mut kept, &mut unkept);
+                    Dopri5::new(Dopri5Settings::new(tol))
+                        .integrate(&problem, 0.0, &x0, 15.0, &mut both)
+                        .unwrap();
+                    let (put_off, dropped) = (kept.put_off, kept.dropped);
+                    let what = format!("scale {scale}, N = {n}, {sampling:?}");
+                    assert!(put_off > 0 && dropped > 0, "{what}: {put_off} {dropped}");
+                    assert_eq!(unkept.put_off, 0, "{what}");
+                    let (k, u) = (kept.finish(), unkept.finish());
+                    assert_eq!(k, u, "{what}");
+                    assert_eq!(k.impact(), scale > 1.0, "{what}");
                 }
             }
         }

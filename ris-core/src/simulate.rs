@@ -216,9 +216,10 @@ pub fn simulate<M: Model, G: GroundMotion, O: Observer + ?Sized>(
         Method::Rodas => Rodas4::new(implicit).integrate(&problem, t0, &x0, t1, &mut obs),
         Method::Auto => Auto::new(implicit).integrate(&problem, t0, &x0, t1, &mut obs),
     }?;
+    let peaks = tracker.finish();
     Ok(SimResult {
         method: opts.method,
-        peaks: tracker.peaks,
+        peaks,
         stats: outcome.stats,
         t_end: outcome.t,
         final_state: outcome.y,

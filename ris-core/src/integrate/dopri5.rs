@@ -190,6 +190,59 @@ impl DenseOutput for Dense {
         let scale = r1.abs() + r2.abs() + r3.abs() + r4.abs() + r5.abs();
         Some(Bernstein::new(b, 4, scale, [self.t0, self.t1]))
     }
+    fn keep(&self, m: usize, into: &mut KeptStep) -> bool {
+        let m = m.min(self.y0.len());
+        let d = &mut into.dense;
+        (d.t0, d.t1, d.h) = (self.t0, self.t1, self.h);
+        let copy = |to: &mut Vec<f64>, from: &[f64]| {
+            to.clear();
+            to.extend_from_slice(&from[..m]);
+        };
+        copy(&mut d.y0, &self.y0);
+        copy(&mut d.y1, &self.y1);
+        for (to, from) in d.r.iter_mut().zip(&self.r) {
+            copy(to, from);
+        }
+        true
+    }
+}
+
+/// A copy of a Dormand–Prince step's interpolant (its leading components), kept after the
+/// integrator has moved on ([`DenseOutput::keep`]); it interpolates exactly as the step
+/// did.
+#[derive(Clone, Debug, Default)]
+pub struct KeptStep {
+    dense: Dense,
+}
+
+impl DenseOutput for KeptStep {
+    fn t_prev(&self) -> f64 {
+        self.dense.t0
+    }
+    fn t(&self) -> f64 {
+        self.dense.t1
+    }
+    fn y_prev(&self) -> &[f64] {
+        &self.dense.y0
+    }
+    fn y(&self) -> &[f64] {
+        &self.dense.y1
+    }
+    fn interpolate(&self, t: f64, out: &mut [f64]) {
+        self.dense.interpolate(t, out);
+    }
+    fn interpolate_range(&self, t: f64, range: Range<usize>, out: &mut [f64]) {
+        self.dense.interpolate_range(t, range, out);
+    }
+    fn interpolate_derivative(&self, t: f64, out: &mut [f64]) {
+        self.dense.interpolate_derivative(t, out);
+    }
+    fn bernstein(&self, k: usize) -> Option<Bernstein> {
+        self.dense.bernstein(k)
+    }
+    fn keep(&self, m: usize, into: &mut KeptStep) -> bool {
+        self.dense.keep(m, into)
+    }
 }
 
 impl Dopri5 {

@@ -20,7 +20,7 @@ pub mod settings;
 mod stiff_tests;
 
 pub use auto::Auto;
-pub use dopri5::{Dopri5, Dopri5Settings};
+pub use dopri5::{Dopri5, Dopri5Settings, KeptStep};
 pub use driver::{Attempt, Stepper, drive};
 pub use enclosure::Bernstein;
 pub use implicit::ImplicitSettings;
@@ -266,6 +266,13 @@ pub trait DenseOutput {
     /// [`DenseOutput::interpolate`] of the leading components up to the range's end).
     fn interpolate_range(&self, t: f64, range: Range<usize>, out: &mut [f64]) {
         self.interpolate(t, &mut out[..range.end]);
+    }
+    /// Copies the step's interpolant of the leading `m` components into `into`, for an
+    /// observer to evaluate after the integrator has moved on (its buffers are reused:
+    /// keeping steps does not allocate once they have grown); false (the default) where
+    /// the method cannot, and `into` is then unchanged.
+    fn keep(&self, _m: usize, _into: &mut KeptStep) -> bool {
+        false
     }
 }
 
