@@ -166,9 +166,10 @@ pub struct PeakTracker<'a, M: Model, Gm: GroundMotion> {
     /// until a later sample shows whether they could matter, with the steps kept for them
     pending: [Option<Pending>; 3],
     kept: [KeptStep; 3],
-    /// refinements put off, and those of them dropped
+    /// refinements put off, those of them dropped, and those that found a new maximum
     put_off: usize,
     dropped: usize,
+    settled_higher: usize,
     /// The peaks so far (refinements still pending are settled by
     /// [`PeakTracker::finish`]).
     peaks: Peaks,
@@ -210,6 +211,7 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
             kept: Default::default(),
             put_off: 0,
             dropped: 0,
+            settled_higher: 0,
             acc: vec![[0.0; 2]; g.cabinets],
             peaks: Peaks {
                 a_max_m_per_s2: 0.0,
@@ -282,6 +284,19 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
         let g = self.model.geometry();
         let (d2, i) = max_bearing_displacement_sq_at(g, &self.x, rot);
         let d = d2.sqrt();
+        let limit = self.peaks.impact_limit_m;
+        // a refinement put off lies earlier and may find a grazing impact before this
+        // sample's: it is settled first, against the maximum before this sample, as it
+        // would have run (the sample's state is held over the search, which interpolates
+        // into x)
+        if self.peaks.first_impact_time_s.is_none()
+            && d >= limit
+            && self.pending[D].is_some_and(|w| w.bound >= limit)
+        {
+            std::mem::swap(&mut self.x, &mut self.x_hold);
+            self.settle(D);
+            std::mem::swap(&mut self.x, &mut self.x_hold);
+        }
         let p = &mut self.peaks;
         if d > p.d_max_m {
             p.d_max_m = d;
@@ -289,17 +304,7 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
             p.d_max_bearing = i + 1;
             self.new_max[D] = Some(t);
         }
-        if p.first_impact_time_s.is_none() && d >= p.impact_limit_m {
-            // a refinement put off lies earlier: it may find a grazing impact first (the
-            // sample's state is held over the search, which interpolates into x)
-            if self.pending[D].is_some_and(|w| w.bound >= self.peaks.impact_limit_m) {
-                std::mem::swap(&mut self.x, &mut self.x_hold);
-                self.settle(D, true);
-                std::mem::swap(&mut self.x, &mut self.x_hold);
-            }
-        }
-        let p = &mut self.peaks;
-        if p.first_impact_time_s.is_none() && d >= p.impact_limit_m {
+        if p.first_impact_time_s.is_none() && d >= limit {
             p.first_impact_time_s = Some(match step {
                 Some(s) => locate_crossing(g, s, self.last_t, t, p.impact_limit_m, &mut self.buf),
                 None => t,
@@ -361,7 +366,7 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
     /// step that cannot be kept is searched at once.
     fn refine(&mut self, s: &dyn DenseOutput, live: Live) {
         for q in 0..3 {
-            self.settle(q, false);
+            self.settle(q);
             let carried = std::mem::take(&mut self.carried[q]);
             if !live[q] {
                 continue;
@@ -374,8 +379,12 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
             };
             self.carried[q] = tc >= s.t();
             // the step's bound leaves nothing to find: typically a maximum at its end,
-            // reached by a rise that goes on into the next step
-            if self.bound[q] <= self.max(q) * (1.0 + REFINE_GAIN) {
+            // reached by a rise that goes on into the next step (but a grazing impact
+            // the refinement might see is always looked for)
+            let p = &self.peaks;
+            let impact_open =
+                q == D && p.first_impact_time_s.is_none() && self.bound[D] >= p.impact_limit_m;
+            if !impact_open && self.bound[q] <= self.max(q) * (1.0 + REFINE_GAIN) {
                 continue;
             }
             let window = (
@@ -407,33 +416,31 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
     }
 
     /// Runs the refinement of quantity `q` put off, unless the maximum has reached its
-    /// bound since (`always`: whatever the maximum).
-    fn settle(&mut self, q: usize, always: bool) {
+    /// bound since. Where it finds a new maximum, every sample taken since lies below it:
+    /// had it run at once, none of them would have been a new maximum, so none is.
+    fn settle(&mut self, q: usize) {
         let Some(Pending { window, tc, bound }) = self.pending[q].take() else {
             return;
         };
-        if !always && self.max(q) >= bound {
+        if self.max(q) >= bound {
             self.dropped += 1;
             return;
         }
         let kept = std::mem::take(&mut self.kept[q]);
         let (best, tb) = self.brent_maximum(&kept, q, window, tc);
-        self.improve(&kept, q, best, tb, window.0);
+        if self.improve(&kept, q, best, tb, window.0) {
+            self.new_max[q] = None;
+            self.settled_higher += 1;
+        }
         self.kept[q] = kept;
     }
 
     /// The peaks, once the refinements still put off have run.
     pub fn finish(mut self) -> Peaks {
         for q in 0..3 {
-            self.settle(q, false);
+            self.settle(q);
         }
         self.peaks
-    }
-
-    /// The peaks so far, without the refinements still put off (see
-    /// [`PeakTracker::finish`]).
-    pub fn peaks_so_far(&self) -> &Peaks {
-        &self.peaks
     }
 
     /// The largest value of quantity `q` on [lo, hi] near `tc`, and where: Brent's method
@@ -513,8 +520,16 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
         (fx, x)
     }
 
-    /// Takes a refined value of quantity `q` found at `tb` if it beats the maximum.
-    fn improve(&mut self, s: &dyn DenseOutput, q: usize, best: (f64, usize), tb: f64, lo0: f64) {
+    /// Takes a refined value of quantity `q` found at `tb` if it beats the maximum, and
+    /// says whether it did.
+    fn improve(
+        &mut self,
+        s: &dyn DenseOutput,
+        q: usize,
+        best: (f64, usize),
+        tb: f64,
+        lo0: f64,
+    ) -> bool {
         let p = &mut self.peaks;
         match q {
             A if best.0 > p.a_max_m_per_s2 => {
@@ -538,8 +553,9 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
                 p.theta_max_rad = best.0;
                 p.theta_max_time_s = tb;
             }
-            _ => {}
+            _ => return false,
         }
+        true
     }
 }
 
@@ -557,6 +573,10 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
             return [true; 3];
         };
         self.bound = bound;
+        // the bound holds for the interpolant's derivative, not for the rhs
+        if self.sampling == PeakSampling::Model {
+            self.bound[A] = f64::INFINITY;
+        }
         let p = &self.peaks;
         let max = [p.a_max_m_per_s2, p.d_max_m, p.theta_max_rad];
         let mut live = [0, 1, 2].map(|q| bound[q] > max[q]);
@@ -1076,7 +1096,7 @@ mod tests {
     /// The tracker that samples every step (no bounds) and the one that skips the steps
     /// its bounds cover, driven by the same integration, find the same peaks to within
     /// [`REFINE_GAIN`] (the refinements the bounds show pointless), at the same times to
-    /// 10 µs, over the same sample count: the bounds only skip work. Both the
+    /// 10 µs, over the same sample count and first impact. Both the
     /// built-in floor (steps between samples: a bounded) and the free-response pulse (not
     /// a straight line: only d and θ bounded) are checked, for N = 1 and 4 and both
     /// samplings.
@@ -1197,9 +1217,11 @@ mod tests {
     /// Refinements put off until the next step (and dropped where its samples reach the
     /// bound) find the same peaks, to the bit, as refinements run at once, on the built-in
     /// floor with impacts (scale 1.5: a first impact is located) and without, for N = 1
-    /// and 4 and both samplings; and they do put some off and drop some.
+    /// and 4 and both samplings; and they do put some off, drop some, and find new
+    /// maxima with some of those they run.
     #[test]
     fn refinements_put_off_change_no_peak() {
+        let mut higher = 0;
         use crate::integrate::{Dopri5, Dopri5Settings, Integrator, StepSettings, Tolerances};
         use crate::model::{Forced, GenericModel};
         use crate::record::{Excitation, builtin};
@@ -1221,6 +1243,7 @@ mod tests {
                         .integrate(&problem, 0.0, &x0, 15.0, &mut both)
                         .unwrap();
                     let (put_off, dropped) = (kept.put_off, kept.dropped);
+                    higher += kept.settled_higher;
                     let what = format!("scale {scale}, N = {n}, {sampling:?}");
                     assert!(put_off > 0 && dropped > 0, "{what}: {put_off} {dropped}");
                     assert_eq!(unkept.put_off, 0, "{what}");
@@ -1230,5 +1253,6 @@ mod tests {
                 }
             }
         }
+        assert!(higher > 0, "no refinement put off found a new maximum");
     }
 }

@@ -70,13 +70,8 @@ pub fn set_level(
         .collect();
     let unit_first_impact = scan(&fine)?.unwrap_or(first);
     let factor = unit_first_impact / target_scale;
-    let mut rec = unit.clone();
-    for a in rec.accel.iter_mut() {
-        a[0] *= factor;
-        a[1] *= factor;
-    }
     Ok((
-        rec,
+        unit.scaled(factor),
         Calibration {
             cabinets,
             ey_m,

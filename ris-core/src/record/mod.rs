@@ -60,6 +60,7 @@ pub struct Record {
     /// the lookup tables from them; make a new record for other times.)
     pub time: Vec<f64>,
     /// Accelerations (m/s²); for a uniaxial record the second component is zero.
+    /// (Read-only in effect, as `time`: [`Record::scaled`] scales a record.)
     pub accel: Vec<[f64; 2]>,
     /// Whether the record has two components.
     pub biaxial: bool,
@@ -73,6 +74,19 @@ pub struct Record {
     /// reads one of them, and weighs without a division (the integrators and the peak
     /// sampling look the record up several times per step)
     segments: Vec<Segment>,
+}
+
+/// The segments between consecutive samples.
+fn segments_of(time: &[f64], accel: &[[f64; 2]]) -> Vec<Segment> {
+    (time.windows(2).zip(accel.windows(2)))
+        .map(|(t, a)| Segment {
+            t0: t[0],
+            t1: t[1],
+            inv_span: 1.0 / (t[1] - t[0]),
+            a0: a[0],
+            a1: a[1],
+        })
+        .collect()
 }
 
 /// The straight line of a record between samples k and k + 1.
@@ -138,15 +152,7 @@ impl Record {
             .iter()
             .enumerate()
             .all(|(k, t)| (t - (time[0] + k as f64 * dt)).abs() <= 1e-9 * dt);
-        let segments = (time.windows(2).zip(accel.windows(2)))
-            .map(|(t, a)| Segment {
-                t0: t[0],
-                t1: t[1],
-                inv_span: 1.0 / (t[1] - t[0]),
-                a0: a[0],
-                a1: a[1],
-            })
-            .collect();
+        let segments = segments_of(&time, &accel);
         Ok(Self {
             name: name.to_string(),
             description: String::new(),
@@ -188,6 +194,18 @@ impl Record {
     /// Whether the record has no samples (never, for a constructed record).
     pub fn is_empty(&self) -> bool {
         self.time.is_empty()
+    }
+
+    /// The record with every acceleration multiplied by `factor` (its look-up table
+    /// rebuilt).
+    pub fn scaled(&self, factor: f64) -> Self {
+        let mut r = self.clone();
+        for a in r.accel.iter_mut() {
+            a[0] *= factor;
+            a[1] *= factor;
+        }
+        r.segments = segments_of(&r.time, &r.accel);
+        r
     }
 
     /// The sample interval if uniform.
@@ -435,6 +453,20 @@ impl GroundMotion for Still {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_scaled_record_samples_the_scaled_motion() {
+        let t: Vec<f64> = (0..11).map(|k| k as f64 * 0.01).collect();
+        let a: Vec<[f64; 2]> = t.iter().map(|t| [t.sin(), -t]).collect();
+        let r = Record::new("u", t, a, true).unwrap();
+        let s = r.scaled(2.5);
+        for k in 0..=40 {
+            let t = 0.0025 * k as f64;
+            let (x, y) = (r.sample(t), s.sample(t));
+            assert!((y[0] - 2.5 * x[0]).abs() < 1e-15 && (y[1] - 2.5 * x[1]).abs() < 1e-15);
+        }
+        assert_eq!(s.accel[3], [2.5 * r.accel[3][0], 2.5 * r.accel[3][1]]);
+    }
 
     #[test]
     fn interpolation_uniform_and_not() {
