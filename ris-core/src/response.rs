@@ -312,6 +312,21 @@ impl<'a, M: Model, Gm: GroundMotion> PeakTracker<'a, M, Gm> {
         }
     }
 
+    /// Counts the grid points before t1 as samples covered by a step's bounds, as
+    /// [`PeakTracker::sample`] would with nothing live (without its per-point work), and
+    /// moves to the first grid point at or after t1. Grid point k is t₀ + k·interval.
+    fn count_grid_before(&mut self, t1: f64) {
+        let (t0, dt) = (self.t0, self.interval);
+        let mut k = ((self.next - t0) / dt).round();
+        let mut t = self.next;
+        while t < t1 {
+            self.count(t);
+            k += 1.0;
+            t = t0 + k * dt;
+        }
+        self.next = t;
+    }
+
     /// Counts a sample at t (taken, or covered by a step's bounds).
     fn count(&mut self, t: f64) {
         let p = &mut self.peaks;
@@ -684,6 +699,13 @@ impl<M: Model, Gm: GroundMotion> Observer for PeakTracker<'_, M, Gm> {
         self.sample(t0, None, [true; 3]);
     }
 
+    fn dense_components(&self) -> usize {
+        match self.sampling {
+            PeakSampling::Dense => BALLS,
+            PeakSampling::Model => self.x.len(),
+        }
+    }
+
     fn step(&mut self, s: &dyn DenseOutput) -> ControlFlow<()> {
         let t1 = s.t();
         let live = self.live(s);
@@ -695,18 +717,20 @@ impl<M: Model, Gm: GroundMotion> Observer for PeakTracker<'_, M, Gm> {
             (PeakSampling::Dense, true) => BALLS,
             (PeakSampling::Dense, false) => THETA + 1,
         };
-        let any = live.contains(&true);
-        // grid points strictly inside the step, then the step end
-        while self.next < t1 {
-            let t = self.next;
-            if any {
+        // grid points strictly inside the step (only counted where nothing is live), then
+        // the step end
+        if live.contains(&true) {
+            while self.next < t1 {
+                let t = self.next;
                 let mut x = std::mem::take(&mut self.x);
                 s.interpolate(t, &mut x[..m]);
                 self.x = x;
+                self.sample(t, Some(s), live);
+                let k = ((t - self.t0) / self.interval).round() + 1.0;
+                self.next = self.t0 + k * self.interval;
             }
-            self.sample(t, Some(s), live);
-            let k = ((t - self.t0) / self.interval).round() + 1.0;
-            self.next = self.t0 + k * self.interval;
+        } else {
+            self.count_grid_before(t1);
         }
         self.x[..m].copy_from_slice(&s.y()[..m]);
         self.sample(t1, Some(s), live);

@@ -152,6 +152,18 @@ impl Stepper for Auto {
         }
     }
 
+    fn limit_dense(&mut self, m: usize) {
+        self.explicit.limit_dense(m);
+        self.implicit.limit_dense(m);
+    }
+
+    fn complete_dense(&mut self) {
+        match self.dense_from {
+            Mode::Explicit => self.explicit.complete_dense(),
+            Mode::Implicit => self.implicit.complete_dense(),
+        }
+    }
+
     fn restart_at<P: OdeProblem + ?Sized>(&mut self, p: &P, t: f64, y: &[f64], stats: &mut Stats) {
         match self.mode {
             Mode::Explicit => self.explicit.restart_at(p, t, y, stats),

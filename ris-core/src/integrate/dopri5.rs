@@ -76,6 +76,11 @@ pub struct Dopri5 {
     /// The settings.
     pub settings: Dopri5Settings,
     k: [Vec<f64>; 7],
+    /// the stages of the last accepted step, from which the rest of its interpolant is
+    /// built on demand ([`Stepper::complete_dense`]); attempts after it write `k`
+    k_accepted: [Vec<f64>; 7],
+    /// how many leading components each step's interpolant is built for (None: all)
+    dense_limit: Option<usize>,
     y: Vec<f64>,
     y_new: Vec<f64>,
     y_stage: Vec<f64>,
@@ -137,6 +142,8 @@ struct Dense {
     y0: Vec<f64>,
     y1: Vec<f64>,
     r: [Vec<f64>; 5],
+    /// the leading components r holds for this step (the others are stale)
+    built: usize,
 }
 
 impl DenseOutput for Dense {
@@ -156,6 +163,11 @@ impl DenseOutput for Dense {
         self.interpolate_range(t, 0..out.len(), out);
     }
     fn interpolate_range(&self, t: f64, range: Range<usize>, out: &mut [f64]) {
+        debug_assert!(
+            range.end <= self.built,
+            "component {} not built",
+            range.end - 1
+        );
         let th = (t - self.t0) / self.h;
         let th1 = 1.0 - th;
         let [r1, r2, r3, r4, r5] = &self.r;
@@ -164,6 +176,11 @@ impl DenseOutput for Dense {
         }
     }
     fn interpolate_derivative(&self, t: f64, out: &mut [f64]) {
+        debug_assert!(
+            out.len() <= self.built,
+            "component {} not built",
+            out.len() - 1
+        );
         let th = (t - self.t0) / self.h;
         let th1 = 1.0 - th;
         let [_, r2, r3, r4, r5] = &self.r;
@@ -179,6 +196,7 @@ impl DenseOutput for Dense {
         // r₁ + s r₂ + s(1−s) r₃ + s²(1−s) r₄ + s²(1−s)² r₅, each term in the quartic
         // Bernstein basis: s = (0, ¼, ½, ¾, 1), s(1−s) = (0, ¼, ⅓, ¼, 0),
         // s²(1−s) = (0, 0, ⅙, ¼, 0), s²(1−s)² = (0, 0, ⅙, 0, 0)
+        debug_assert!(k < self.built, "component {k} not built");
         let [r1, r2, r3, r4, r5] = self.r.each_ref().map(|r| r[k]);
         let b = [
             r1,
@@ -192,8 +210,9 @@ impl DenseOutput for Dense {
     }
     fn keep(&self, m: usize, into: &mut KeptStep) -> bool {
         let m = m.min(self.y0.len());
+        debug_assert!(m <= self.built, "component {} not built", m - 1);
         let d = &mut into.dense;
-        (d.t0, d.t1, d.h) = (self.t0, self.t1, self.h);
+        (d.t0, d.t1, d.h, d.built) = (self.t0, self.t1, self.h, m);
         let copy = |to: &mut Vec<f64>, from: &[f64]| {
             to.clear();
             to.extend_from_slice(&from[..m]);
@@ -265,6 +284,7 @@ impl Dopri5 {
         for v in self
             .k
             .iter_mut()
+            .chain(self.k_accepted.iter_mut())
             .chain([
                 &mut self.y,
                 &mut self.y_new,
@@ -277,6 +297,7 @@ impl Dopri5 {
             v.clear();
             v.resize(n, 0.0);
         }
+        self.dense.built = 0;
     }
 
     /// Hairer's initial step guess from f(t0, y0) in `k[0]`.
@@ -393,6 +414,8 @@ impl Dopri5 {
         };
     }
 
+    /// Starts the interpolant of the step just accepted (its stages in `k_accepted`), built
+    /// for the leading components the observer reads ([`Stepper::limit_dense`]).
     fn build_dense(&mut self, t: f64, t_new: f64, h: f64) {
         let n = self.y.len();
         let d = &mut self.dense;
@@ -401,18 +424,19 @@ impl Dopri5 {
         d.h = h;
         d.y0.copy_from_slice(&self.y);
         d.y1.copy_from_slice(&self.y_new);
-        let (y, yn) = (&self.y[..n], &self.y_new[..n]);
-        let [k0, _, k2, k3, k4, k5, k6] = &self.k;
-        let (k0, k2, k3, k4, k5, k6) = (&k0[..n], &k2[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n]);
-        let [r0, r1, r2, r3, r4] = &mut d.r;
-        let (r0, r1, r2, r3, r4) = (
-            &mut r0[..n],
-            &mut r1[..n],
-            &mut r2[..n],
-            &mut r3[..n],
-            &mut r4[..n],
-        );
-        for i in 0..n {
+        d.built = 0;
+        let m = self.dense_limit.map_or(n, |m| m.min(n));
+        Self::dense_rows(d, &self.k_accepted, m);
+    }
+
+    /// Builds the interpolant's coefficients from `d.built` up to component `m` from the
+    /// step's stages `k`.
+    fn dense_rows(d: &mut Dense, k: &[Vec<f64>; 7], m: usize) {
+        let range = d.built..m;
+        let (y, yn, h) = (&d.y0[range.clone()], &d.y1[range.clone()], d.h);
+        let [k0, _, k2, k3, k4, k5, k6] = k.each_ref().map(|k| &k[range.clone()]);
+        let [r0, r1, r2, r3, r4] = d.r.each_mut().map(|r| &mut r[range.clone()]);
+        for i in 0..range.len() {
             let dy = yn[i] - y[i];
             let bspl = h * k0[i] - dy;
             r0[i] = y[i];
@@ -422,6 +446,7 @@ impl Dopri5 {
             r4[i] =
                 h * (D1 * k0[i] + D3 * k2[i] + D4 * k3[i] + D5 * k4[i] + D6 * k5[i] + D7 * k6[i]);
         }
+        d.built = d.built.max(m);
     }
 }
 
@@ -495,9 +520,11 @@ impl Stepper for Dopri5 {
             if self.settings.stiffness_detection {
                 self.detect_stiffness(h);
             }
+            // the step's stages stay for its interpolant; the last is the next step's first
+            std::mem::swap(&mut self.k, &mut self.k_accepted);
+            self.k[0].copy_from_slice(&self.k_accepted[6]);
             self.build_dense(self.t, t_new, h);
             std::mem::swap(&mut self.y, &mut self.y_new);
-            self.k.swap(0, 6);
             self.t = t_new;
             if let Some(hf) = fixed {
                 return Attempt::Accepted { h_next: hf };
@@ -525,6 +552,17 @@ impl Stepper for Dopri5 {
 
     fn dense(&self) -> &dyn DenseOutput {
         &self.dense
+    }
+
+    fn limit_dense(&mut self, m: usize) {
+        self.dense_limit = Some(m);
+    }
+
+    fn complete_dense(&mut self) {
+        let n = self.dense.y0.len();
+        if self.dense.built < n {
+            Self::dense_rows(&mut self.dense, &self.k_accepted, n);
+        }
     }
 
     fn restart_at<P: OdeProblem + ?Sized>(&mut self, p: &P, t: f64, y: &[f64], stats: &mut Stats) {
@@ -822,5 +860,62 @@ mod tests {
         d.integrate(&Harmonic, 0.0, &[0.0, 1.0], 20.0, &mut c)
             .unwrap();
         assert!(c.steps > 10);
+    }
+
+    /// Two uncoupled oscillators, ω = 1 and 3: four components.
+    struct TwoOscillators;
+    impl OdeProblem for TwoOscillators {
+        fn dim(&self) -> usize {
+            4
+        }
+        fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = y[1];
+            dy[1] = -y[0];
+            dy[2] = y[3];
+            dy[3] = -9.0 * y[2];
+        }
+    }
+
+    #[test]
+    fn an_interpolant_completed_on_demand_is_the_one_built_whole() {
+        let p = TwoOscillators;
+        let y0 = [0.0, 1.0, 1.0, 0.0];
+        let settings = Dopri5Settings::new(StepSettings::new(Tolerances::new(1e-6, 1e-9)));
+        let (mut whole, mut part) = (Dopri5::new(settings.clone()), Dopri5::new(settings));
+        part.limit_dense(2);
+        let mut stats = Stats::default();
+        whole.begin(&p, 0.0, &y0, &mut stats);
+        part.begin(&p, 0.0, &y0, &mut stats);
+        let h = 0.01;
+        let mut t = 0.0;
+        let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+        for step in 0..20 {
+            let accepted = |s: &mut Dopri5| match s.attempt(&p, h, t + h, &mut Stats::default()) {
+                Attempt::Accepted { .. } => true,
+                Attempt::Rejected { .. } => false,
+            };
+            assert!(accepted(&mut whole) && accepted(&mut part));
+            t += h;
+            // the leading components are built; a rejected attempt in between leaves the
+            // step's stages for the rest
+            part.dense().interpolate(t - 0.3 * h, &mut b[..2]);
+            if step % 2 == 1 {
+                let big = 1.0;
+                assert!(matches!(
+                    part.attempt(&p, big, t + big, &mut stats),
+                    Attempt::Rejected { .. }
+                ));
+            }
+            part.complete_dense();
+            for frac in [0.0, 0.3, 0.7, 1.0] {
+                let ti = t - frac * h;
+                whole.dense().interpolate(ti, &mut a);
+                part.dense().interpolate(ti, &mut b);
+                assert_eq!(a, b, "step {step} at {ti}");
+                whole.dense().interpolate_derivative(ti, &mut a);
+                part.dense().interpolate_derivative(ti, &mut b);
+                assert_eq!(a, b, "step {step} at {ti}: derivative");
+            }
+        }
     }
 }

@@ -67,6 +67,13 @@ pub trait Stepper {
     ) -> Attempt;
     /// The last accepted step.
     fn dense(&self) -> &dyn DenseOutput;
+    /// Builds each accepted step's interpolant for its leading `m` components only (what
+    /// the observer reads, [`Observer::dense_components`]); [`drive`] asks for the rest
+    /// with [`Stepper::complete_dense`] before it reads them. By default every component
+    /// is built.
+    fn limit_dense(&mut self, _m: usize) {}
+    /// Builds the rest of the last accepted step's interpolant ([`Stepper::limit_dense`]).
+    fn complete_dense(&mut self) {}
     /// Restarts at (t, y) inside the last accepted step (after a kink located there): the
     /// method's memory of the step beyond t is dropped.
     fn restart_at<P: OdeProblem + ?Sized>(&mut self, p: &P, t: f64, y: &[f64], stats: &mut Stats);
@@ -166,6 +173,7 @@ where
         ));
     }
     s.prepare(p)?;
+    s.limit_dense(observer.dense_components());
     let method = s.method_name();
     let mut stats = Stats::default();
     observer.start(t0, y0);
@@ -250,7 +258,13 @@ where
         }
         // aim the step at a bounded kink predicted inside it, so that it ends within a
         // hair of the crossing and is kept
-        let aimed = if bounded_kinks && s.redo_at_kinks() && stats.steps > 0 && s.dense().t() == t {
+        let aimed = if bounded_kinks
+            && s.redo_at_kinks()
+            && stats.steps > 0
+            && s.dense().t() == t
+            && kinks.near(h_step)
+        {
+            s.complete_dense();
             kinks.predict(
                 p,
                 |frac| s.kink_weights(frac),
@@ -329,7 +343,11 @@ where
                 });
                 let crossing = match kept {
                     Some(_) => None,
-                    None => kinks.earliest_crossing(p, s.dense(), &mut y_buf),
+                    None if kinks.any_crossed => {
+                        s.complete_dense();
+                        kinks.earliest_crossing(p, s.dense(), &mut y_buf)
+                    }
+                    None => None,
                 };
                 let (flow, t_reached, h_next) = match crossing {
                     Some(tk) if tk < t_new && s.redo_at_kinks() => {
@@ -734,7 +752,24 @@ impl Kinks {
         false
     }
 
-    /// Before a step of size `h` from the end of the last one, `d`: where to end it so that
+    /// Whether a kink may cross within a step of size `h` from the end of the last one, as
+    /// far as the chords of the kink functions through the last two points tell: false
+    /// when none crosses within two steps (no kink is near enough to extrapolate for).
+    fn near(&self, h: f64) -> bool {
+        if !(self.t_prev < self.t_start) {
+            return true;
+        }
+        let reach = 2.0 * h / (self.t_start - self.t_prev);
+        (0..self.g_ref.len()).fold(false, |near, k| {
+            let (s, g0) = (self.g_ref[k], self.g_start[k]);
+            let ahead = g0 + (g0 - self.g_prev[k]) * reach;
+            // on the reference side (or on the root) now, and not ahead
+            near | ((s != 0.0) & !(s * g0 < 0.0) & !(s * ahead > 0.0))
+        })
+    }
+
+    /// Before a step of size `h` from the end of the last one, `d`, with a kink
+    /// [near](Self::near): where to end it so that
     /// the kinks it runs across stay within `budget` of the tolerance `tol`, or `None` to
     /// take it whole. The kinks predicted to cross inside it, by `d`'s interpolant
     /// extrapolated over the step, are taken in the order of their chords' roots; those
@@ -754,20 +789,6 @@ impl Kinks {
         y: &mut [f64],
     ) -> Option<f64> {
         let (a, b) = (d.t(), d.t() + h);
-        // no function's chord through the last two points crosses within two steps: no
-        // kink is near enough to extrapolate for
-        if self.t_prev < self.t_start {
-            let reach = 2.0 * h / (self.t_start - self.t_prev);
-            let near = (0..self.g_ref.len()).fold(false, |near, k| {
-                let (s, g0) = (self.g_ref[k], self.g_start[k]);
-                let ahead = g0 + (g0 - self.g_prev[k]) * reach;
-                // on the reference side (or on the root) now, and not ahead
-                near | ((s != 0.0) & !(s * g0 < 0.0) & !(s * ahead > 0.0))
-            });
-            if !near {
-                return None;
-            }
-        }
         d.interpolate(b, y);
         p.kinks(b, y, &mut self.g_trial);
         self.order.clear();

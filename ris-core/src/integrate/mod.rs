@@ -282,6 +282,11 @@ pub trait Observer {
     fn start(&mut self, _t0: f64, _y0: &[f64]) {}
     /// Called after each accepted step; `Break` ends the integration early.
     fn step(&mut self, step: &dyn DenseOutput) -> ControlFlow<()>;
+    /// How many leading components of each step's interpolant [`Observer::step`] reads
+    /// (default all): a method may leave the others unbuilt until the driver needs them.
+    fn dense_components(&self) -> usize {
+        usize::MAX
+    }
 }
 
 /// An observer that ignores everything.
@@ -291,6 +296,9 @@ pub struct NoObserver;
 impl Observer for NoObserver {
     fn step(&mut self, _: &dyn DenseOutput) -> ControlFlow<()> {
         ControlFlow::Continue(())
+    }
+    fn dense_components(&self) -> usize {
+        0
     }
 }
 
@@ -308,6 +316,9 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
             ControlFlow::Continue(())
         }
     }
+    fn dense_components(&self) -> usize {
+        self.0.dense_components().max(self.1.dense_components())
+    }
 }
 
 impl<O: Observer + ?Sized> Observer for &mut O {
@@ -316,6 +327,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn step(&mut self, s: &dyn DenseOutput) -> ControlFlow<()> {
         (**self).step(s)
+    }
+    fn dense_components(&self) -> usize {
+        (**self).dense_components()
     }
 }
 
