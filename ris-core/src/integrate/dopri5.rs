@@ -13,7 +13,7 @@
 use super::driver::{Attempt, Stepper, drive};
 use super::{
     Bernstein, DenseOutput, Integrator, Observer, OdeProblem, Outcome, Stats, StepSettings,
-    error_norm,
+    error_norm_scaling,
 };
 use crate::error::Result;
 use std::ops::Range;
@@ -396,7 +396,7 @@ impl Dopri5 {
                     * (E1 * k0[i] + E3 * k2[i] + E4 * k3[i] + E5 * k4[i] + E6 * k5[i] + E7 * k6[i]);
             }
         }
-        error_norm(err, y, yn, &self.settings.step.tol)
+        error_norm_scaling(err, y, yn, &self.settings.step.tol)
     }
 
     /// Hairer's stiffness detection on the step h just computed: h|λ| ≈ h ‖k7 − k6‖ /

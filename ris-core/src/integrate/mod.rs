@@ -382,3 +382,56 @@ pub fn error_norm(err: &[f64], a: &[f64], b: &[f64], tol: &Tolerances) -> f64 {
     }
     (s / n as f64).sqrt()
 }
+
+/// [`error_norm`], scaling `err` in place first: the divisions then run in vector lanes
+/// apart from the sum, which adds in the same order and so gives the same bits.
+#[inline]
+pub fn error_norm_scaling(err: &mut [f64], a: &[f64], b: &[f64], tol: &Tolerances) -> f64 {
+    let n = err.len();
+    let (a, b) = (&a[..n], &b[..n]);
+    let rtol = tol.rtol;
+    match &tol.atol {
+        Atol::Scalar(atol) => {
+            for i in 0..n {
+                err[i] /= atol + rtol * a[i].abs().max(b[i].abs());
+            }
+        }
+        Atol::PerState(atol) => {
+            let atol = &atol[..n];
+            for i in 0..n {
+                err[i] /= atol[i] + rtol * a[i].abs().max(b[i].abs());
+            }
+        }
+    }
+    let mut s = 0.0;
+    for q in err.iter() {
+        s += q * q;
+    }
+    (s / n as f64).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_norm_scaled_in_place_is_the_norm_to_the_bit() {
+        // irrational-looking values of every sign and scale, NaN-free
+        let v = |i: usize, s: f64| (i as f64 * 0.618_034 + s).sin() * 10f64.powi(i as i32 % 7 - 3);
+        for n in [1, 3, 14, 18, 42, 43] {
+            let err: Vec<f64> = (0..n).map(|i| 1e-7 * v(i, 0.1)).collect();
+            let a: Vec<f64> = (0..n).map(|i| v(i, 1.3)).collect();
+            let b: Vec<f64> = (0..n).map(|i| v(i, 2.9)).collect();
+            let per_state = Tolerances {
+                rtol: 1e-5,
+                atol: Atol::PerState((0..n).map(|i| 1e-9 * (1.0 + i as f64)).collect()),
+            };
+            for tol in [Tolerances::new(1e-6, 1e-9), per_state] {
+                let want = error_norm(&err, &a, &b, &tol);
+                let mut scaled = err.clone();
+                let got = error_norm_scaling(&mut scaled, &a, &b, &tol);
+                assert_eq!(got.to_bits(), want.to_bits(), "n = {n}");
+            }
+        }
+    }
+}
