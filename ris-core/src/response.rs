@@ -409,10 +409,8 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
             if !(window.1 > window.0) {
                 continue;
             }
-            let m = match self.sampling {
-                PeakSampling::Dense => BALLS,
-                PeakSampling::Model => self.x.len(),
-            };
+            // a kept step holds what the samples read
+            let m = self.dense_components();
             if self.carried[q] && s.keep(m, &mut self.kept[q]) {
                 let bound = self.bound[q];
                 self.pending[q] = Some(Pending { window, tc, bound });
