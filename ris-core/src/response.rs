@@ -428,10 +428,19 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
         [p.a_max_m_per_s2, p.d_max_m, p.theta_max_rad][q]
     }
 
+    /// Runs the refinement of quantity `q` put off, if any ([`Self::run_pending`]).
+    #[inline]
+    fn settle(&mut self, q: usize) {
+        // checked here, inlined: most steps have nothing put off
+        if self.pending[q].is_some() {
+            self.run_pending(q);
+        }
+    }
+
     /// Runs the refinement of quantity `q` put off, unless the maximum has reached its
     /// bound since. Where it finds a new maximum, every sample taken since lies below it:
     /// had it run at once, none of them would have been a new maximum, so none is.
-    fn settle(&mut self, q: usize) {
+    fn run_pending(&mut self, q: usize) {
         let Some(Pending { window, tc, bound }) = self.pending[q].take() else {
             return;
         };
@@ -639,8 +648,11 @@ fn step_bounds<Gm: GroundMotion>(
     ground: &Gm,
     reach: &Reach,
 ) -> Option<[f64; 3]> {
-    let enclose = |k: usize| s.bernstein(k);
-    let (ux, uy, th) = (enclose(UX)?, enclose(UY)?, enclose(THETA)?);
+    let mut e = [Bernstein::new([0.0; 5], 0, 0.0, [0.0; 2]); 6];
+    if !s.bernstein_each(&[UX, UY, THETA, VX, VY, OMEGA], &mut e) {
+        return None;
+    }
+    let [ux, uy, th, vx, vy, om] = &e;
     let theta = th.max_abs();
     if !(theta < std::f64::consts::FRAC_PI_2) {
         return None;
@@ -652,11 +664,10 @@ fn step_bounds<Gm: GroundMotion>(
     let d = px.hypot(py);
     let [t0, t1] = th.span();
     let a = if ground.linear_on(t0, t1) {
-        let (vx, vy, om) = (enclose(VX)?, enclose(VY)?, enclose(OMEGA)?);
         let (g0, g1) = (ground.accel(t0), ground.accel(t1));
         let total = |v: &Bernstein, c: usize| v.derivative().plus_linear(g0[c], g1[c]).max_abs();
         let w = om.max_abs();
-        total(&vx, 0).hypot(total(&vy, 1)) + (om.derivative().max_abs() + w * w) * reach.s
+        total(vx, 0).hypot(total(vy, 1)) + (om.derivative().max_abs() + w * w) * reach.s
     } else {
         f64::INFINITY
     };

@@ -146,6 +146,28 @@ struct Dense {
     built: usize,
 }
 
+impl Dense {
+    /// Component `k` of the interpolant in Bernstein form ([`DenseOutput::bernstein`]).
+    #[inline]
+    fn enclosure(&self, k: usize) -> Bernstein {
+        // r₁ + s r₂ + s(1−s) r₃ + s²(1−s) r₄ + s²(1−s)² r₅, each term in the quartic
+        // Bernstein basis: s = (0, ¼, ½, ¾, 1), s(1−s) = (0, ¼, ⅓, ¼, 0),
+        // s²(1−s) = (0, 0, ⅙, ¼, 0), s²(1−s)² = (0, 0, ⅙, 0, 0)
+        debug_assert!(k < self.built, "component {k} not built");
+        let [r1, r2, r3, r4, r5] = &self.r;
+        let (r1, r2, r3, r4, r5) = (r1[k], r2[k], r3[k], r4[k], r5[k]);
+        let b = [
+            r1,
+            r1 + 0.25 * (r2 + r3),
+            r1 + 0.5 * r2 + r3 / 3.0 + (r4 + r5) / 6.0,
+            r1 + 0.75 * r2 + 0.25 * (r3 + r4),
+            r1 + r2,
+        ];
+        let scale = r1.abs() + r2.abs() + r3.abs() + r4.abs() + r5.abs();
+        Bernstein::new(b, 4, scale, [self.t0, self.t1])
+    }
+}
+
 impl DenseOutput for Dense {
     fn t_prev(&self) -> f64 {
         self.t0
@@ -170,8 +192,19 @@ impl DenseOutput for Dense {
         );
         let th = (t - self.t0) / self.h;
         let th1 = 1.0 - th;
+        // every row cut to the range: the loop runs without bounds checks, and vectorises
         let [r1, r2, r3, r4, r5] = &self.r;
-        for i in range {
+        let (r1, r2, r3, r4, r5) = (
+            &r1[range.clone()],
+            &r2[range.clone()],
+            &r3[range.clone()],
+            &r4[range.clone()],
+            &r5[range.clone()],
+        );
+        let out = &mut out[range];
+        let n = out.len();
+        let (r1, r2, r3, r4, r5) = (&r1[..n], &r2[..n], &r3[..n], &r4[..n], &r5[..n]);
+        for i in 0..n {
             out[i] = r1[i] + th * (r2[i] + th1 * (r3[i] + th * (r4[i] + th1 * r5[i])));
         }
     }
@@ -183,8 +216,10 @@ impl DenseOutput for Dense {
         );
         let th = (t - self.t0) / self.h;
         let th1 = 1.0 - th;
+        let n = out.len();
         let [_, r2, r3, r4, r5] = &self.r;
-        for i in 0..out.len() {
+        let (r2, r3, r4, r5) = (&r2[..n], &r3[..n], &r4[..n], &r5[..n]);
+        for i in 0..n {
             let p = r3[i] + th * (r4[i] + th1 * r5[i]);
             let dp = r4[i] + (1.0 - 2.0 * th) * r5[i];
             let q = r2[i] + th1 * p;
@@ -193,20 +228,13 @@ impl DenseOutput for Dense {
         }
     }
     fn bernstein(&self, k: usize) -> Option<Bernstein> {
-        // r₁ + s r₂ + s(1−s) r₃ + s²(1−s) r₄ + s²(1−s)² r₅, each term in the quartic
-        // Bernstein basis: s = (0, ¼, ½, ¾, 1), s(1−s) = (0, ¼, ⅓, ¼, 0),
-        // s²(1−s) = (0, 0, ⅙, ¼, 0), s²(1−s)² = (0, 0, ⅙, 0, 0)
-        debug_assert!(k < self.built, "component {k} not built");
-        let [r1, r2, r3, r4, r5] = self.r.each_ref().map(|r| r[k]);
-        let b = [
-            r1,
-            r1 + 0.25 * (r2 + r3),
-            r1 + 0.5 * r2 + r3 / 3.0 + (r4 + r5) / 6.0,
-            r1 + 0.75 * r2 + 0.25 * (r3 + r4),
-            r1 + r2,
-        ];
-        let scale = r1.abs() + r2.abs() + r3.abs() + r4.abs() + r5.abs();
-        Some(Bernstein::new(b, 4, scale, [self.t0, self.t1]))
+        Some(self.enclosure(k))
+    }
+    fn bernstein_each(&self, ks: &[usize], out: &mut [Bernstein]) -> bool {
+        for (k, b) in ks.iter().zip(out) {
+            *b = self.enclosure(*k);
+        }
+        true
     }
     fn keep(&self, m: usize, into: &mut KeptStep) -> bool {
         let m = m.min(self.y0.len());
@@ -258,6 +286,9 @@ impl DenseOutput for KeptStep {
     }
     fn bernstein(&self, k: usize) -> Option<Bernstein> {
         self.dense.bernstein(k)
+    }
+    fn bernstein_each(&self, ks: &[usize], out: &mut [Bernstein]) -> bool {
+        self.dense.bernstein_each(ks, out)
     }
     fn keep(&self, m: usize, into: &mut KeptStep) -> bool {
         self.dense.keep(m, into)
@@ -433,10 +464,28 @@ impl Dopri5 {
     /// step's stages `k`.
     fn dense_rows(d: &mut Dense, k: &[Vec<f64>; 7], m: usize) {
         let range = d.built..m;
-        let (y, yn, h) = (&d.y0[range.clone()], &d.y1[range.clone()], d.h);
-        let [k0, _, k2, k3, k4, k5, k6] = k.each_ref().map(|k| &k[range.clone()]);
-        let [r0, r1, r2, r3, r4] = d.r.each_mut().map(|r| &mut r[range.clone()]);
-        for i in 0..range.len() {
+        let n = range.len();
+        // every vector cut to the range's length: the loop runs without bounds checks
+        fn cut_at(v: &[f64], start: usize, n: usize) -> &[f64] {
+            &v[start..][..n]
+        }
+        fn cut_mut_at(v: &mut [f64], start: usize, n: usize) -> &mut [f64] {
+            &mut v[start..][..n]
+        }
+        let cut = |v| cut_at(v, range.start, n);
+        let (y, yn, h) = (cut(&d.y0), cut(&d.y1), d.h);
+        let [k0, _, k2, k3, k4, k5, k6] = k;
+        let (k0, k2, k3, k4, k5, k6) = (cut(k0), cut(k2), cut(k3), cut(k4), cut(k5), cut(k6));
+        let [r0, r1, r2, r3, r4] = &mut d.r;
+        let start = range.start;
+        let (r0, r1, r2, r3, r4) = (
+            cut_mut_at(r0, start, n),
+            cut_mut_at(r1, start, n),
+            cut_mut_at(r2, start, n),
+            cut_mut_at(r3, start, n),
+            cut_mut_at(r4, start, n),
+        );
+        for i in 0..n {
             let dy = yn[i] - y[i];
             let bspl = h * k0[i] - dy;
             r0[i] = y[i];
@@ -915,6 +964,38 @@ mod tests {
                 whole.dense().interpolate_derivative(ti, &mut a);
                 part.dense().interpolate_derivative(ti, &mut b);
                 assert_eq!(a, b, "step {step} at {ti}: derivative");
+            }
+        }
+    }
+
+    #[test]
+    fn enclosures_in_one_call_are_each_enclosure_and_hold_the_interpolant() {
+        let p = TwoOscillators;
+        let settings = Dopri5Settings::new(StepSettings::new(Tolerances::new(1e-6, 1e-9)));
+        let mut s = Dopri5::new(settings);
+        let mut stats = Stats::default();
+        s.begin(&p, 0.0, &[0.3, 1.0, 1.0, -0.2], &mut stats);
+        let empty = Bernstein::new([0.0; 5], 0, 0.0, [0.0; 2]);
+        let mut t = 0.0;
+        for _ in 0..10 {
+            let h = 0.05;
+            assert!(matches!(
+                s.attempt(&p, h, t + h, &mut stats),
+                Attempt::Accepted { .. }
+            ));
+            t += h;
+            let d = s.dense();
+            let ks = [3, 0, 2, 1];
+            let mut each = [empty; 4];
+            assert!(d.bernstein_each(&ks, &mut each));
+            let mut x = [0.0; 4];
+            for (k, e) in ks.iter().zip(&each) {
+                assert_eq!(Some(*e), d.bernstein(*k), "component {k}");
+                let [lo, hi] = e.range();
+                for frac in [0.0, 0.1, 0.5, 0.93, 1.0] {
+                    d.interpolate(t - h + frac * h, &mut x);
+                    assert!(lo <= x[*k] && x[*k] <= hi, "component {k} at {frac}");
+                }
             }
         }
     }

@@ -499,6 +499,9 @@ impl DenseOutput for Truncated<'_> {
         // the whole step's enclosure encloses the part kept
         self.inner.bernstein(k)
     }
+    fn bernstein_each(&self, ks: &[usize], out: &mut [Bernstein]) -> bool {
+        self.inner.bernstein_each(ks, out)
+    }
 }
 
 /// Which kinks a step crossed.
@@ -760,9 +763,12 @@ impl Kinks {
             return true;
         }
         let reach = 2.0 * h / (self.t_start - self.t_prev);
-        (0..self.g_ref.len()).fold(false, |near, k| {
-            let (s, g0) = (self.g_ref[k], self.g_start[k]);
-            let ahead = g0 + (g0 - self.g_prev[k]) * reach;
+        // the vectors cut to one length: the loop runs without bounds checks, and vectorises
+        let n = self.g_ref.len();
+        let (g_ref, g_start, g_prev) = (&self.g_ref[..n], &self.g_start[..n], &self.g_prev[..n]);
+        (0..n).fold(false, |near, k| {
+            let (s, g0) = (g_ref[k], g_start[k]);
+            let ahead = g0 + (g0 - g_prev[k]) * reach;
             // on the reference side (or on the root) now, and not ahead
             near | ((s != 0.0) & !(s * g0 < 0.0) & !(s * ahead > 0.0))
         })

@@ -262,6 +262,18 @@ pub trait DenseOutput {
     fn bernstein(&self, _k: usize) -> Option<Bernstein> {
         None
     }
+    /// Components `ks` of the interpolant in Bernstein form into `out` (as
+    /// [`DenseOutput::bernstein`] gives them, in one call); false when the method does not
+    /// offer one for each, and `out` is then partly written.
+    fn bernstein_each(&self, ks: &[usize], out: &mut [Bernstein]) -> bool {
+        for (k, b) in ks.iter().zip(out) {
+            match self.bernstein(*k) {
+                Some(e) => *b = e,
+                None => return false,
+            }
+        }
+        true
+    }
     /// The components `range` of the state at `t` into `out[range]` (by default through
     /// [`DenseOutput::interpolate`] of the leading components up to the range's end).
     fn interpolate_range(&self, t: f64, range: Range<usize>, out: &mut [f64]) {

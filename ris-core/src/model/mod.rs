@@ -18,7 +18,10 @@ use crate::energy::{Energy, energy};
 use crate::error::Result;
 use crate::geometry::Geometry;
 use crate::integrate::{JacobianStructure, KinkJump, OdeProblem};
-use crate::kinematics::{Rotation, ball_and_contact, ball_radii, bearing_displacement_vector};
+use crate::kinematics::{
+    Rotation, ball_and_contact, ball_radii, bearing_displacement, bearing_displacement_vector,
+    upper_contact,
+};
 use crate::record::GroundMotion;
 use crate::state::{BALLS, OMEGA, THETA, UX, UY, VX, VY};
 use crate::system::System;
@@ -273,8 +276,12 @@ pub fn kink_functions(g: &Geometry, y: &[f64], out: &mut [f64]) {
     let [r1, ro] = g.bowl.kinks();
     let (r1s, ros) = (r1 * r1, ro * ro);
     let rot = Rotation::of_state(y);
-    for i in 0..g.bearings {
-        let (r, q) = ball_and_contact(y, &rot, i, g.xi[i]);
+    // the slices cut to the bearings: the loop runs without bounds checks
+    let n = g.bearings;
+    let (out, xi, balls) = (&mut out[..4 * n], &g.xi[..n], &y[BALLS..BALLS + 2 * n]);
+    for i in 0..n {
+        let r = [balls[2 * i], balls[2 * i + 1]];
+        let q = upper_contact(bearing_displacement(y, &rot, xi[i]), r);
         let rr = r[0] * r[0] + r[1] * r[1];
         let qq = q[0] * q[0] + q[1] * q[1];
         out[4 * i] = rr - r1s;
@@ -377,10 +384,14 @@ pub const OUTSIDE_BOWL: f64 = 3.0;
 #[inline]
 pub fn outside_bowl(g: &Geometry, y: &[f64]) -> Option<String> {
     let limit = OUTSIDE_BOWL * g.bowl.lip_radius;
-    let far = (0..g.bearings).find(|&i| {
-        let r = [y[BALLS + 2 * i], y[BALLS + 2 * i + 1]];
-        !(r[0] * r[0] + r[1] * r[1] <= limit * limit)
-    })?;
+    let outside = |r: &[f64]| !(r[0] * r[0] + r[1] * r[1] <= limit * limit);
+    // every step asks, and nearly always every ball is inside: the whole array is
+    // checked without a branch (the loop vectorises), and searched only when one is not
+    let balls = &y[BALLS..BALLS + 2 * g.bearings];
+    if !balls.chunks_exact(2).fold(false, |any, r| any | outside(r)) {
+        return None;
+    }
+    let far = balls.chunks_exact(2).position(outside)?;
     let r = y[BALLS + 2 * far].hypot(y[BALLS + 2 * far + 1]);
     Some(format!(
         "the ball of bearing {} is r = {r:.4} m from its bowl's centre, beyond {OUTSIDE_BOWL} r_o = {limit} m (no bowl of this system reaches there)",

@@ -314,11 +314,12 @@ fn implausible_peak(name: &str, time: &[f64], accel: &[[f64; 2]]) -> Option<Stri
 impl Signal for Record {
     #[inline]
     fn sample(&self, t: f64) -> [f64; 2] {
-        let n = self.time.len();
-        if t < self.time[0] || t > self.time[n - 1] {
+        // the ends from the segments, which the look-up reads anyway
+        let segs = &self.segments;
+        if t < segs[0].t0 || t > segs[segs.len() - 1].t1 {
             return [0.0, 0.0];
         }
-        let seg = &self.segments[self.segment(t)];
+        let seg = &segs[self.segment(t)];
         let w = (t - seg.t0) * seg.inv_span;
         let (a, b) = (seg.a0, seg.a1);
         [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]
