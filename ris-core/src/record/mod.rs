@@ -18,6 +18,7 @@ pub use pulse::TablePulse;
 
 use crate::error::{Error, Result};
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// A source of table acceleration before scaling and rotation (m/s², record axes).
 pub trait Signal: Send + Sync {
@@ -74,6 +75,38 @@ pub struct Record {
     /// reads one of them, and weighs without a division (the integrators and the peak
     /// sampling look the record up several times per step)
     segments: Vec<Segment>,
+    /// The segment the last look-up found: the integrators' stages of one step all lie in
+    /// one segment (steps end on samples), so most look-ups find it at once
+    last_segment: SegmentHint,
+}
+
+/// The index of the segment a record's last look-up found. Relaxed atomics keep a record
+/// `Sync` at the cost of plain loads and stores; threads sharing one only share a guess.
+/// It is a cache: clones start from it, and it takes no part in equality.
+#[derive(Debug, Default)]
+struct SegmentHint(AtomicUsize);
+
+impl SegmentHint {
+    #[inline]
+    fn get(&self) -> usize {
+        self.0.load(Ordering::Relaxed)
+    }
+    #[inline]
+    fn set(&self, k: usize) {
+        self.0.store(k, Ordering::Relaxed);
+    }
+}
+
+impl Clone for SegmentHint {
+    fn clone(&self) -> Self {
+        Self(AtomicUsize::new(self.get()))
+    }
+}
+
+impl PartialEq for SegmentHint {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// The segments between consecutive samples.
@@ -163,6 +196,7 @@ impl Record {
             uniform_dt: uniform.then_some(dt),
             inv_dt: 1.0 / dt,
             segments,
+            last_segment: SegmentHint::default(),
         })
     }
 
@@ -233,6 +267,20 @@ impl Record {
             None => self.time.partition_point(|x| *x <= t).saturating_sub(1),
         };
         k.min(last)
+    }
+
+    /// The segment holding t (inside the record): that of the last look-up if it holds t
+    /// (t₀ ≤ t < t₁, as [`Record::segment`] finds), else the one `segment` finds.
+    #[inline]
+    fn segment_of(&self, t: f64) -> &Segment {
+        let segs = &self.segments;
+        let hint = &segs[self.last_segment.get().min(segs.len() - 1)];
+        if hint.t0 <= t && t < hint.t1 {
+            return hint;
+        }
+        let k = self.segment(t);
+        self.last_segment.set(k);
+        &segs[k]
     }
 
     /// 1/(t_{k+1} − t_k) of segment k.
@@ -319,7 +367,7 @@ impl Signal for Record {
         if t < segs[0].t0 || t > segs[segs.len() - 1].t1 {
             return [0.0, 0.0];
         }
-        let seg = &segs[self.segment(t)];
+        let seg = self.segment_of(t);
         let w = (t - seg.t0) * seg.inv_span;
         let (a, b) = (seg.a0, seg.a1);
         [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]
@@ -339,7 +387,7 @@ impl Signal for Record {
             return false;
         }
         // one segment holds both ends: no sample strictly between them
-        t1 <= self.segments[self.segment(t0)].t1
+        t1 <= self.segment_of(t0).t1
     }
 }
 
@@ -467,6 +515,32 @@ mod tests {
             assert!((y[0] - 2.5 * x[0]).abs() < 1e-15 && (y[1] - 2.5 * x[1]).abs() < 1e-15);
         }
         assert_eq!(s.accel[3], [2.5 * r.accel[3][0], 2.5 * r.accel[3][1]]);
+    }
+
+    #[test]
+    fn look_ups_in_any_order_are_those_of_a_fresh_record() {
+        let uniform: Vec<f64> = (0..41).map(|k| k as f64 * 0.005).collect();
+        let mut uneven = uniform.clone();
+        uneven[7] += 0.002;
+        for time in [uniform, uneven] {
+            let a: Vec<[f64; 2]> = time.iter().map(|t| [(9.0 * t).sin(), t * t]).collect();
+            let fresh = || Record::new("r", time.clone(), a.clone(), true).unwrap();
+            let r = fresh();
+            // samples, points between them, the ends and outside, forwards, backwards and
+            // jumping about, through one record whose last segment changes each time
+            let mut ts: Vec<f64> = time.clone();
+            ts.extend(time.windows(2).map(|w| w[0] + 0.3 * (w[1] - w[0])));
+            ts.extend([-0.01, 0.2, 0.2 + 1e-12, 0.25]);
+            let n = ts.len();
+            let order = (0..n)
+                .chain((0..n).rev())
+                .chain((0..n).map(|k| (k * 17) % n));
+            for t in order.map(|k| ts[k]) {
+                assert_eq!(r.sample(t), fresh().sample(t), "t = {t}");
+                let t1 = t + 0.004;
+                assert_eq!(r.linear_on(t, t1), fresh().linear_on(t, t1), "[{t}, {t1}]");
+            }
+        }
     }
 
     #[test]
