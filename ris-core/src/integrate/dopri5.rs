@@ -148,7 +148,7 @@ struct Dense {
 
 impl Dense {
     /// Component `k` of the interpolant in Bernstein form ([`DenseOutput::bernstein`]).
-    #[inline]
+    #[inline(always)]
     fn enclosure(&self, k: usize) -> Bernstein {
         // r₁ + s r₂ + s(1−s) r₃ + s²(1−s) r₄ + s²(1−s)² r₅, each term in the quartic
         // Bernstein basis: s = (0, ¼, ½, ¾, 1), s(1−s) = (0, ¼, ⅓, ¼, 0),
