@@ -370,63 +370,32 @@ impl Dopri5 {
     /// The six stages after k[0] for a step h from (t, y); returns the error norm.
     fn stages<P: OdeProblem + ?Sized>(&mut self, p: &P, t: f64, h: f64, t_new: f64) -> f64 {
         let n = self.y.len();
-        // every vector cut to n: the loops then run without bounds checks, and vectorise
         let (y, ys) = (&self.y[..n], &mut self.y_stage[..n]);
         let [k0, k1, k2, k3, k4, k5, k6] = &mut self.k;
-        {
-            let k0 = &k0[..n];
-            for i in 0..n {
-                ys[i] = y[i] + h * A21 * k0[i];
-            }
-        }
+        // h·A21·k₁ is rounded as (h·A21)·k₁: the product with 1 keeps it so
+        combine(ys, Some(y), 1.0, [h * A21], [k0]);
         p.rhs(t + C2 * h, ys, k1);
-        {
-            let (k0, k1) = (&k0[..n], &k1[..n]);
-            for i in 0..n {
-                ys[i] = y[i] + h * (A31 * k0[i] + A32 * k1[i]);
-            }
-        }
+        combine(ys, Some(y), h, [A31, A32], [k0, k1]);
         p.rhs(t + C3 * h, ys, k2);
-        {
-            let (k0, k1, k2) = (&k0[..n], &k1[..n], &k2[..n]);
-            for i in 0..n {
-                ys[i] = y[i] + h * (A41 * k0[i] + A42 * k1[i] + A43 * k2[i]);
-            }
-        }
+        combine(ys, Some(y), h, [A41, A42, A43], [k0, k1, k2]);
         p.rhs(t + C4 * h, ys, k3);
-        {
-            let (k0, k1, k2, k3) = (&k0[..n], &k1[..n], &k2[..n], &k3[..n]);
-            for i in 0..n {
-                ys[i] = y[i] + h * (A51 * k0[i] + A52 * k1[i] + A53 * k2[i] + A54 * k3[i]);
-            }
-        }
+        combine(ys, Some(y), h, [A51, A52, A53, A54], [k0, k1, k2, k3]);
         p.rhs(t + C5 * h, ys, k4);
-        {
-            let (k0, k1, k2, k3, k4) = (&k0[..n], &k1[..n], &k2[..n], &k3[..n], &k4[..n]);
-            for i in 0..n {
-                ys[i] = y[i]
-                    + h * (A61 * k0[i] + A62 * k1[i] + A63 * k2[i] + A64 * k3[i] + A65 * k4[i]);
-            }
-        }
+        let a6 = [A61, A62, A63, A64, A65];
+        combine(ys, Some(y), h, a6, [k0, k1, k2, k3, k4]);
         p.rhs(t_new, ys, k5);
         let yn = &mut self.y_new[..n];
-        {
-            let (k0, k2, k3, k4, k5) = (&k0[..n], &k2[..n], &k3[..n], &k4[..n], &k5[..n]);
-            for i in 0..n {
-                yn[i] = y[i]
-                    + h * (A71 * k0[i] + A73 * k2[i] + A74 * k3[i] + A75 * k4[i] + A76 * k5[i]);
-            }
-        }
+        combine(
+            yn,
+            Some(y),
+            h,
+            [A71, A73, A74, A75, A76],
+            [k0, k2, k3, k4, k5],
+        );
         p.rhs(t_new, yn, k6);
         let err = &mut self.err[..n];
-        {
-            let (k0, k2, k3, k4) = (&k0[..n], &k2[..n], &k3[..n], &k4[..n]);
-            let (k5, k6) = (&k5[..n], &k6[..n]);
-            for i in 0..n {
-                err[i] = h
-                    * (E1 * k0[i] + E3 * k2[i] + E4 * k3[i] + E5 * k4[i] + E6 * k5[i] + E7 * k6[i]);
-            }
-        }
+        let e = [E1, E3, E4, E5, E6, E7];
+        combine(err, None, h, e, [k0, k2, k3, k4, k5, k6]);
         error_norm_scaling(err, y, yn, &self.settings.step.tol)
     }
 
@@ -463,39 +432,88 @@ impl Dopri5 {
     /// Builds the interpolant's coefficients from `d.built` up to component `m` from the
     /// step's stages `k`.
     fn dense_rows(d: &mut Dense, k: &[Vec<f64>; 7], m: usize) {
-        let range = d.built..m;
-        let n = range.len();
-        // every vector cut to the range's length: the loop runs without bounds checks
-        fn cut_at(v: &[f64], start: usize, n: usize) -> &[f64] {
-            &v[start..][..n]
-        }
-        fn cut_mut_at(v: &mut [f64], start: usize, n: usize) -> &mut [f64] {
-            &mut v[start..][..n]
-        }
-        let cut = |v| cut_at(v, range.start, n);
-        let (y, yn, h) = (cut(&d.y0), cut(&d.y1), d.h);
-        let [k0, _, k2, k3, k4, k5, k6] = k;
-        let (k0, k2, k3, k4, k5, k6) = (cut(k0), cut(k2), cut(k3), cut(k4), cut(k5), cut(k6));
+        let r = d.built..m;
         let [r0, r1, r2, r3, r4] = &mut d.r;
-        let start = range.start;
-        let (r0, r1, r2, r3, r4) = (
-            cut_mut_at(r0, start, n),
-            cut_mut_at(r1, start, n),
-            cut_mut_at(r2, start, n),
-            cut_mut_at(r3, start, n),
-            cut_mut_at(r4, start, n),
+        let [k0, _, k2, k3, k4, k5, k6] = k;
+        interpolant_rows(
+            d.h,
+            [&d.y0[r.clone()], &d.y1[r.clone()]],
+            [&k0[r.clone()], &k2[r.clone()], &k3[r.clone()]],
+            [&k4[r.clone()], &k5[r.clone()], &k6[r.clone()]],
+            &mut r0[r.clone()],
+            &mut r1[r.clone()],
+            &mut r2[r.clone()],
+            &mut r3[r.clone()],
+            &mut r4[r.clone()],
         );
-        for i in 0..n {
-            let dy = yn[i] - y[i];
-            let bspl = h * k0[i] - dy;
-            r0[i] = y[i];
-            r1[i] = dy;
-            r2[i] = bspl;
-            r3[i] = dy - h * k6[i] - bspl;
-            r4[i] =
-                h * (D1 * k0[i] + D3 * k2[i] + D4 * k3[i] + D5 * k4[i] + D6 * k5[i] + D7 * k6[i]);
-        }
         d.built = d.built.max(m);
+    }
+}
+
+/// out = base + h·(a₁k₁ + a₂k₂ + …), the sum taken left to right (h·(…) alone without a
+/// base), component by component. `out` is an argument of its own so that the compiler
+/// knows it overlaps none of the others: the loop vectorises without run-time overlap
+/// checks.
+#[inline]
+fn combine<const S: usize>(
+    out: &mut [f64],
+    base: Option<&[f64]>,
+    h: f64,
+    a: [f64; S],
+    k: [&[f64]; S],
+) {
+    let n = out.len();
+    let k: [&[f64]; S] = std::array::from_fn(|j| &k[j][..n]);
+    let sum = |i: usize| {
+        let mut sum = a[0] * k[0][i];
+        for j in 1..S {
+            sum += a[j] * k[j][i];
+        }
+        sum
+    };
+    match base {
+        Some(y) => {
+            let y = &y[..n];
+            for i in 0..n {
+                out[i] = y[i] + h * sum(i);
+            }
+        }
+        None => {
+            for i in 0..n {
+                out[i] = h * sum(i);
+            }
+        }
+    }
+}
+
+/// One step's interpolant coefficients r₁..r₅ (Hairer's continuous extension of
+/// Dormand–Prince) from its ends y, y₁ and stages k₁, k₃..k₇, component by component. The
+/// rows are separate arguments so that the compiler knows they do not overlap: the loop
+/// vectorises without run-time overlap checks.
+#[allow(clippy::too_many_arguments)]
+fn interpolant_rows(
+    h: f64,
+    [y, yn]: [&[f64]; 2],
+    [k0, k2, k3]: [&[f64]; 3],
+    [k4, k5, k6]: [&[f64]; 3],
+    r0: &mut [f64],
+    r1: &mut [f64],
+    r2: &mut [f64],
+    r3: &mut [f64],
+    r4: &mut [f64],
+) {
+    let n = r0.len();
+    let (y, yn, k0, k2, k3) = (&y[..n], &yn[..n], &k0[..n], &k2[..n], &k3[..n]);
+    let (k4, k5, k6) = (&k4[..n], &k5[..n], &k6[..n]);
+    let (r1, r2, r3, r4) = (&mut r1[..n], &mut r2[..n], &mut r3[..n], &mut r4[..n]);
+    for i in 0..n {
+        let dy = yn[i] - y[i];
+        let bspl = h * k0[i] - dy;
+        r0[i] = y[i];
+        r1[i] = dy;
+        r2[i] = bspl;
+        r3[i] = dy - h * k6[i] - bspl;
+        r4[i] = h * (D1 * k0[i] + D3 * k2[i] + D4 * k3[i] + D5 * k4[i] + D6 * k5[i] + D7 * k6[i]);
     }
 }
 
