@@ -504,6 +504,17 @@ impl DenseOutput for Truncated<'_> {
     }
 }
 
+/// The side each kink function is on after a step, from its values `g` there, into the
+/// reference signs `sides`: kept where it is on its root. (Two selects, not a branch, and
+/// `sides` an argument of its own, apart from `g`: the loop vectorises without run-time
+/// overlap checks.)
+fn take_sides(sides: &mut [f64], g: &[f64]) {
+    for (r, v) in sides.iter_mut().zip(g) {
+        let kept = if *v > 0.0 { 1.0 } else { *r };
+        *r = if *v < 0.0 { -1.0 } else { kept };
+    }
+}
+
 /// Which kinks a step crossed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Crossed {
@@ -614,6 +625,10 @@ impl Kinks {
     /// Which kink functions crossed zero against their reference signs in the measured
     /// step, without locating where.
     fn crossed<P: OdeProblem + ?Sized>(&self, p: &P) -> Crossed {
+        // the measure found none (the same test on the same values): most steps
+        if !self.any_crossed {
+            return Crossed::None;
+        }
         let mut crossed = Crossed::None;
         for k in 0..self.g_ref.len() {
             let (r, g0, g1) = (self.g_ref[k], self.g_start[k], self.g_end[k]);
@@ -849,12 +864,7 @@ impl Kinks {
     /// The end of the last step, at `t` (no kink in it, or kinks kept), becomes the
     /// current point.
     fn advance(&mut self, t: f64) {
-        for (r, v) in self.g_ref.iter_mut().zip(&self.g_end) {
-            // the side the function is on, kept where it is on its root (two selects, not
-            // a branch: the loop vectorises)
-            let kept = if *v > 0.0 { 1.0 } else { *r };
-            *r = if *v < 0.0 { -1.0 } else { kept };
-        }
+        take_sides(&mut self.g_ref, &self.g_end);
         std::mem::swap(&mut self.g_prev, &mut self.g_start);
         self.g_start.copy_from_slice(&self.g_end);
         (self.t_prev, self.t_start) = (self.t_start, t);
