@@ -428,7 +428,7 @@ impl<M: Model, Gm: GroundMotion> PeakTracker<'_, M, Gm> {
         [p.a_max_m_per_s2, p.d_max_m, p.theta_max_rad][q]
     }
 
-    /// Runs the refinement of quantity `q` put off, if any ([`Self::run_pending`]).
+    /// Settles the refinement of quantity `q` put off, if any ([`Self::run_pending`]).
     #[inline]
     fn settle(&mut self, q: usize) {
         // checked here, inlined: most steps have nothing put off

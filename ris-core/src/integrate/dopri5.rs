@@ -231,6 +231,7 @@ impl DenseOutput for Dense {
         Some(self.enclosure(k))
     }
     fn bernstein_each(&self, ks: &[usize], out: &mut [Bernstein]) -> bool {
+        debug_assert_eq!(ks.len(), out.len(), "one enclosure per component");
         for (k, b) in ks.iter().zip(out) {
             *b = self.enclosure(*k);
         }
@@ -1016,5 +1017,36 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn stage_sums_are_the_formulas_written_out_to_the_bit() {
+        let v =
+            |s: f64| -> Vec<f64> { (0..11).map(|i| (1.7 * i as f64 + s).sin() * 3.1).collect() };
+        let (y, k0, k1, k2, k3, k4, k5) = (v(0.1), v(0.2), v(0.3), v(0.4), v(0.5), v(0.6), v(0.7));
+        let h = 0.013_7;
+        let mut out = vec![0.0; 11];
+        let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        let written = |f: &dyn Fn(usize) -> f64| bits(&(0..11).map(f).collect::<Vec<_>>());
+        combine(&mut out, Some(&y), 1.0, [h * A21], [&k0]);
+        assert_eq!(bits(&out), written(&|i| y[i] + h * A21 * k0[i]));
+        combine(&mut out, Some(&y), h, [A41, A42, A43], [&k0, &k1, &k2]);
+        assert_eq!(
+            bits(&out),
+            written(&|i| y[i] + h * (A41 * k0[i] + A42 * k1[i] + A43 * k2[i]))
+        );
+        let ks = [&k0, &k1, &k2, &k3, &k4, &k5];
+        combine(
+            &mut out,
+            None,
+            h,
+            [E1, E3, E4, E5, E6, E7],
+            ks.map(|k| k.as_slice()),
+        );
+        assert_eq!(
+            bits(&out),
+            written(&|i| h
+                * (E1 * k0[i] + E3 * k1[i] + E4 * k2[i] + E5 * k3[i] + E6 * k4[i] + E7 * k5[i]))
+        );
     }
 }

@@ -263,9 +263,10 @@ pub trait DenseOutput {
         None
     }
     /// Components `ks` of the interpolant in Bernstein form into `out` (as
-    /// [`DenseOutput::bernstein`] gives them, in one call); false when the method does not
-    /// offer one for each, and `out` is then partly written.
+    /// [`DenseOutput::bernstein`] gives them, in one call; an override gives the same);
+    /// false when the method does not offer one for each, and `out` is then partly written.
     fn bernstein_each(&self, ks: &[usize], out: &mut [Bernstein]) -> bool {
+        debug_assert_eq!(ks.len(), out.len(), "one enclosure per component");
         for (k, b) in ks.iter().zip(out) {
             match self.bernstein(*k) {
                 Some(e) => *b = e,

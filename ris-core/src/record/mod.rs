@@ -34,6 +34,11 @@ pub trait Signal: Send + Sync {
     fn linear_on(&self, _t0: f64, _t1: f64) -> bool {
         false
     }
+    /// [`Signal::sample`], the look-up starting from where the last one through `hint`
+    /// ended (the same value; by default the hint is ignored).
+    fn sample_from(&self, t: f64, _hint: &LookupHint) -> [f64; 2] {
+        self.sample(t)
+    }
 }
 
 /// What a model is driven by: the floor acceleration ü_g(t) in m/s², bottom-frame axes.
@@ -75,18 +80,19 @@ pub struct Record {
     /// reads one of them, and weighs without a division (the integrators and the peak
     /// sampling look the record up several times per step)
     segments: Vec<Segment>,
-    /// The segment the last look-up found: the integrators' stages of one step all lie in
-    /// one segment (steps end on samples), so most look-ups find it at once
-    last_segment: SegmentHint,
 }
 
-/// The index of the segment a record's last look-up found. Relaxed atomics keep a record
-/// `Sync` at the cost of plain loads and stores; threads sharing one only share a guess.
-/// It is a cache: clones start from it, and it takes no part in equality.
+/// Where a signal's last look-up ended, for the next to start from
+/// ([`Signal::sample_from`]): one per integration, held by its [`Excitation`]. The
+/// stages of a step all lie in one segment of a record, but for the one at the step's end
+/// (steps end on samples), so most look-ups find it at once. A cache, not data: clones
+/// start afresh, and it takes no part in equality. (A relaxed atomic keeps its holder
+/// `Sync` at the cost of plain loads and stores; one shared by several threads would make
+/// them contend for it, hence one per integration.)
 #[derive(Debug, Default)]
-struct SegmentHint(AtomicUsize);
+pub struct LookupHint(AtomicUsize);
 
-impl SegmentHint {
+impl LookupHint {
     #[inline]
     fn get(&self) -> usize {
         self.0.load(Ordering::Relaxed)
@@ -97,13 +103,13 @@ impl SegmentHint {
     }
 }
 
-impl Clone for SegmentHint {
+impl Clone for LookupHint {
     fn clone(&self) -> Self {
-        Self(AtomicUsize::new(self.get()))
+        Self::default()
     }
 }
 
-impl PartialEq for SegmentHint {
+impl PartialEq for LookupHint {
     fn eq(&self, _: &Self) -> bool {
         true
     }
@@ -196,7 +202,6 @@ impl Record {
             uniform_dt: uniform.then_some(dt),
             inv_dt: 1.0 / dt,
             segments,
-            last_segment: SegmentHint::default(),
         })
     }
 
@@ -269,18 +274,35 @@ impl Record {
         k.min(last)
     }
 
-    /// The segment holding t (inside the record): that of the last look-up if it holds t
-    /// (t₀ ≤ t < t₁, as [`Record::segment`] finds), else the one `segment` finds.
+    /// The segment holding t (inside the record): the one `hint` names if it holds t
+    /// (t₀ ≤ t < t₁, as [`Record::segment`] finds), else the one `segment` finds, which
+    /// `hint` then names.
     #[inline]
-    fn segment_of(&self, t: f64) -> &Segment {
+    fn segment_from(&self, t: f64, hint: &LookupHint) -> &Segment {
         let segs = &self.segments;
-        let hint = &segs[self.last_segment.get().min(segs.len() - 1)];
-        if hint.t0 <= t && t < hint.t1 {
-            return hint;
+        let guess = &segs[hint.get().min(segs.len() - 1)];
+        if guess.t0 <= t && t < guess.t1 {
+            return guess;
         }
         let k = self.segment(t);
-        self.last_segment.set(k);
+        hint.set(k);
         &segs[k]
+    }
+
+    /// The record's straight line at t (zero outside it), in segment `seg`.
+    #[inline]
+    fn value_on(seg: &Segment, t: f64) -> [f64; 2] {
+        let w = (t - seg.t0) * seg.inv_span;
+        let (a, b) = (seg.a0, seg.a1);
+        [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]
+    }
+
+    /// Whether t lies inside the record (the ends from the segments, which the look-up
+    /// reads anyway).
+    #[inline]
+    fn holds(&self, t: f64) -> bool {
+        let segs = &self.segments;
+        !(t < segs[0].t0 || t > segs[segs.len() - 1].t1)
     }
 
     /// 1/(t_{k+1} − t_k) of segment k.
@@ -362,15 +384,17 @@ fn implausible_peak(name: &str, time: &[f64], accel: &[[f64; 2]]) -> Option<Stri
 impl Signal for Record {
     #[inline]
     fn sample(&self, t: f64) -> [f64; 2] {
-        // the ends from the segments, which the look-up reads anyway
-        let segs = &self.segments;
-        if t < segs[0].t0 || t > segs[segs.len() - 1].t1 {
+        if !self.holds(t) {
             return [0.0, 0.0];
         }
-        let seg = self.segment_of(t);
-        let w = (t - seg.t0) * seg.inv_span;
-        let (a, b) = (seg.a0, seg.a1);
-        [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]
+        Self::value_on(&self.segments[self.segment(t)], t)
+    }
+    #[inline]
+    fn sample_from(&self, t: f64, hint: &LookupHint) -> [f64; 2] {
+        if !self.holds(t) {
+            return [0.0, 0.0];
+        }
+        Self::value_on(self.segment_from(t, hint), t)
     }
     fn breakpoints(&self) -> &[f64] {
         &self.time
@@ -387,7 +411,7 @@ impl Signal for Record {
             return false;
         }
         // one segment holds both ends: no sample strictly between them
-        t1 <= self.segment_of(t0).t1
+        t1 <= self.segments[self.segment(t0)].t1
     }
 }
 
@@ -401,6 +425,8 @@ pub struct Excitation<S> {
     /// Incidence angle α (rad).
     pub angle: f64,
     cs: [f64; 2],
+    /// where this excitation's last look-up in the signal ended
+    hint: LookupHint,
 }
 
 impl<S: Signal> Excitation<S> {
@@ -425,6 +451,7 @@ impl<S: Signal> Excitation<S> {
             scale,
             angle: a,
             cs: [scale * c, scale * s],
+            hint: LookupHint::default(),
         }
     }
 }
@@ -432,7 +459,7 @@ impl<S: Signal> Excitation<S> {
 impl<S: Signal> GroundMotion for Excitation<S> {
     #[inline]
     fn accel(&self, t: f64) -> [f64; 2] {
-        let [x, y] = self.signal.sample(t);
+        let [x, y] = self.signal.sample_from(t, &self.hint);
         let [c, s] = self.cs;
         [c * x - s * y, s * x + c * y]
     }
@@ -478,6 +505,9 @@ impl<S: Signal + ?Sized> Signal for &S {
     fn linear_on(&self, t0: f64, t1: f64) -> bool {
         (**self).linear_on(t0, t1)
     }
+    fn sample_from(&self, t: f64, hint: &LookupHint) -> [f64; 2] {
+        (**self).sample_from(t, hint)
+    }
 }
 
 /// No ground motion (free vibration from an initial state).
@@ -518,16 +548,16 @@ mod tests {
     }
 
     #[test]
-    fn look_ups_in_any_order_are_those_of_a_fresh_record() {
+    fn look_ups_from_a_hint_find_the_segment_a_search_finds() {
         let uniform: Vec<f64> = (0..41).map(|k| k as f64 * 0.005).collect();
         let mut uneven = uniform.clone();
         uneven[7] += 0.002;
         for time in [uniform, uneven] {
             let a: Vec<[f64; 2]> = time.iter().map(|t| [(9.0 * t).sin(), t * t]).collect();
-            let fresh = || Record::new("r", time.clone(), a.clone(), true).unwrap();
-            let r = fresh();
+            let r = Record::new("r", time.clone(), a, true).unwrap();
+            let hint = LookupHint::default();
             // samples, points between them, the ends and outside, forwards, backwards and
-            // jumping about, through one record whose last segment changes each time
+            // jumping about, through one hint that changes with each look-up
             let mut ts: Vec<f64> = time.clone();
             ts.extend(time.windows(2).map(|w| w[0] + 0.3 * (w[1] - w[0])));
             ts.extend([-0.01, 0.2, 0.2 + 1e-12, 0.25]);
@@ -536,9 +566,11 @@ mod tests {
                 .chain((0..n).rev())
                 .chain((0..n).map(|k| (k * 17) % n));
             for t in order.map(|k| ts[k]) {
-                assert_eq!(r.sample(t), fresh().sample(t), "t = {t}");
-                let t1 = t + 0.004;
-                assert_eq!(r.linear_on(t, t1), fresh().linear_on(t, t1), "[{t}, {t1}]");
+                assert_eq!(r.sample_from(t, &hint), r.sample(t), "t = {t}");
+                if r.holds(t) {
+                    let by_search = &r.segments[r.segment(t)];
+                    assert!(std::ptr::eq(r.segment_from(t, &hint), by_search), "t = {t}");
+                }
             }
         }
     }
