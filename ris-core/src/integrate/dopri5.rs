@@ -436,11 +436,11 @@ impl Dopri5 {
         let r = d.built..m;
         let [r0, r1, r2, r3, r4] = &mut d.r;
         let [k0, _, k2, k3, k4, k5, k6] = k;
+        let ks = [k0, k2, k3, k4, k5, k6].map(|k| &k[r.clone()]);
         interpolant_rows(
             d.h,
             [&d.y0[r.clone()], &d.y1[r.clone()]],
-            [&k0[r.clone()], &k2[r.clone()], &k3[r.clone()]],
-            [&k4[r.clone()], &k5[r.clone()], &k6[r.clone()]],
+            ks,
             &mut r0[r.clone()],
             &mut r1[r.clone()],
             &mut r2[r.clone()],
@@ -495,8 +495,7 @@ fn combine<const S: usize>(
 fn interpolant_rows(
     h: f64,
     [y, yn]: [&[f64]; 2],
-    [k0, k2, k3]: [&[f64]; 3],
-    [k4, k5, k6]: [&[f64]; 3],
+    [k0, k2, k3, k4, k5, k6]: [&[f64]; 6],
     r0: &mut [f64],
     r1: &mut [f64],
     r2: &mut [f64],

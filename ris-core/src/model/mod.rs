@@ -18,10 +18,7 @@ use crate::energy::{Energy, energy};
 use crate::error::Result;
 use crate::geometry::Geometry;
 use crate::integrate::{JacobianStructure, KinkJump, OdeProblem};
-use crate::kinematics::{
-    Rotation, ball_and_contact, ball_radii, bearing_displacement, bearing_displacement_vector,
-    upper_contact,
-};
+use crate::kinematics::{Rotation, ball_and_contact, ball_radii, bearing_displacement_vector};
 use crate::record::GroundMotion;
 use crate::state::{BALLS, OMEGA, THETA, UX, UY, VX, VY};
 use crate::system::System;
@@ -278,10 +275,9 @@ pub fn kink_functions(g: &Geometry, y: &[f64], out: &mut [f64]) {
     let rot = Rotation::of_state(y);
     // the slices cut to the bearings: the loop runs without bounds checks
     let n = g.bearings;
-    let (out, xi, balls) = (&mut out[..4 * n], &g.xi[..n], &y[BALLS..BALLS + 2 * n]);
+    let (out, xi) = (&mut out[..4 * n], &g.xi[..n]);
     for i in 0..n {
-        let r = [balls[2 * i], balls[2 * i + 1]];
-        let q = upper_contact(bearing_displacement(y, &rot, xi[i]), r);
+        let (r, q) = ball_and_contact(y, &rot, i, xi[i]);
         let rr = r[0] * r[0] + r[1] * r[1];
         let qq = q[0] * q[0] + q[1] * q[1];
         out[4 * i] = rr - r1s;
